@@ -1,0 +1,1 @@
+"""DOC swarm agents: dynamics, gossip KDE, potential-field control, baselines, nodes."""

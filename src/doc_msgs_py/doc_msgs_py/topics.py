@@ -1,0 +1,84 @@
+"""The one registry of DOC swarm topics: every name paired with its message type and QoS.
+
+Nodes, the launcher, the inspector and the README's topic table all read this module; nothing
+else spells a topic name or builds a QoS profile. Units on every topic are SI (REP-103).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from diagnostic_msgs.msg import DiagnosticArray
+from nav_msgs.msg import OccupancyGrid, Odometry
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64MultiArray
+
+# Latched: late joiners (agents started after the planner, `ros2 topic echo`) still get the value.
+LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                     reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# Streams that a lockstep barrier waits on must not drop samples.
+RELIABLE_STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.VOLATILE)
+# Gossip tolerates loss by design; a deeper queue absorbs a round's burst of pushes and replies.
+GOSSIP = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                    reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.VOLATILE)
+
+
+@dataclass(frozen=True)
+class TopicSpec:
+    """A topic of the system. ``name`` may be a template with ``{robot_id}`` or ``{cx}``/``{cy}``."""
+
+    name: str
+    msg_type: type
+    qos: QoSProfile
+    publisher: str
+    subscribers: str
+    description: str
+
+    def resolve(self, **fields) -> str:
+        return self.name.format(**fields)
+
+    @property
+    def type_name(self) -> str:
+        module = self.msg_type.__module__.split('.')[0]
+        return f'{module}/{self.msg_type.__name__}'
+
+
+PLAN = TopicSpec('/doc/plan', Float64MultiArray, LATCHED, 'planner', 'agents, monitor, launcher',
+                 'optimal density plan ℘*(x, t_k), k = 0..K; dims (t, y, x), header with grid and '
+                 'times (see doc_msgs_py.codecs.encode_plan); 1/m², s, m')
+PLAN_CURRENT = TopicSpec('/doc/plan/current', OccupancyGrid, LATCHED, 'planner', 'rviz, Foxglove',
+                         'plan frame nearest the current time, scaled 0..100, for visualisation')
+PLANNER_STATUS = TopicSpec('/doc/planner/status', DiagnosticArray, LATCHED, 'planner', 'launcher',
+                           'solver progress and outcome: state, iteration, J, gradient norm, reason')
+CLOCK = TopicSpec('/clock', Clock, RELIABLE_STREAM, 'sim_clock', 'all nodes',
+                  'simulation time, advanced in ticks (lockstep or free-run)')
+AGENT_STATE = TopicSpec('/robot_{robot_id}/state', Odometry, RELIABLE_STREAM, 'agent',
+                        'monitor, sim_clock',
+                        'pose (m, rad as quaternion) and twist (m/s, rad/s) stamped with the sim tick '
+                        'it completes; frame map')
+GOSSIP_CELL = TopicSpec('/doc/gossip/cell_{cx}_{cy}', Float64MultiArray, GOSSIP, 'agent',
+                        'agents in the 3×3 neighbouring cells',
+                        'kernel rows ⟨id, stamp, x, y, θ, v⟩ (beacon, push, reply); neighbourhood topic '
+                        'of cell side = comm radius, so deliveries scale with neighbours, not N²')
+SCORE = TopicSpec('/doc/score', DiagnosticArray, RELIABLE_STREAM, 'monitor', 'launcher, anyone',
+                  'per-tick scores: KL to goal and plan, L(t), running J, coverage, violations, '
+                  'agents heard/lost, message counters')
+
+ALL_TOPICS = (PLAN, PLAN_CURRENT, PLANNER_STATUS, CLOCK, AGENT_STATE, GOSSIP_CELL, SCORE)
+
+
+def topic_table_markdown() -> str:
+    """The README's topic table, generated from this registry."""
+    def qos_text(q: QoSProfile) -> str:
+        rel = 'reliable' if q.reliability == ReliabilityPolicy.RELIABLE else 'best effort'
+        dur = 'transient_local' if q.durability == DurabilityPolicy.TRANSIENT_LOCAL else 'volatile'
+        return f'{rel}, {dur}, depth {q.depth}'
+    lines = ['| topic | type | QoS | from → to | content |', '|---|---|---|---|---|']
+    for spec in ALL_TOPICS:
+        lines.append(f'| `{spec.name}` | {spec.type_name} | {qos_text(spec.qos)} | '
+                     f'{spec.publisher} → {spec.subscribers} | {spec.description} |')
+    return '\n'.join(lines)

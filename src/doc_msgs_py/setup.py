@@ -1,0 +1,22 @@
+"""Topic registry, codecs and scenario loading for DOC swarm."""
+
+from setuptools import find_packages, setup
+
+PACKAGE = 'doc_msgs_py'
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
+        ('share/' + PACKAGE, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='DOC swarm maintainers',
+    maintainer_email='maintainers@doc-swarm.dev',
+    description='Topic registry, codecs and scenario loading for DOC swarm.',
+    license='Apache-2.0',
+    entry_points={'console_scripts': []},
+)

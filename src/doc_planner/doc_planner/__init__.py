@@ -1,0 +1,1 @@
+"""DOC swarm macroscopic planner core, planner and monitor nodes, and the doc-swarm launcher."""

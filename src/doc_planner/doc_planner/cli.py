@@ -1,0 +1,48 @@
+"""`doc-swarm` — the DOC swarm command line (also `ros2 run doc_planner doc-swarm`).
+
+Subcommands: validate, plan, run, score, compare, topics. Any subcommand given an invalid scenario
+prints one line naming the key and exits 2 before anything starts.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from doc_msgs_py.scenario import ScenarioError
+
+EXIT_INVALID_SCENARIO = 2
+
+
+def _cmd_validate(args) -> int:
+    from doc_planner.scenario_files import load_named_scenario
+    s = load_named_scenario(args.scenario)
+    print(f'{s.name}: valid ({s.agents.count} agents, {s.nx}x{s.ny} grid, {s.time.frames} frames, '
+          f'{len(s.obstacles)} obstacles, objective {s.objective.type})')
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog='doc-swarm', description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest='command', required=True)
+    p = sub.add_parser('validate', help='check a scenario file and exit (0 valid, 2 invalid)')
+    p.add_argument('scenario')
+    p.set_defaults(func=_cmd_validate)
+    from doc_planner import inspect_topics
+    inspect_topics.add_parser(sub)
+    sub.choices['topics'].set_defaults(func=inspect_topics.run)
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except ScenarioError as exc:
+        print(f'doc-swarm: invalid scenario: {exc}', file=sys.stderr)
+        return EXIT_INVALID_SCENARIO
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == '__main__':
+    sys.exit(main())

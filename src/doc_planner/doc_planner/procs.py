@@ -1,0 +1,123 @@
+"""Starting and stopping node processes: `ros2 run` resolution, isolated ROS environments, and
+process-group cleanup so nothing outlives the launcher (or a test).
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+# Fast DDS maps a domain id to UDP ports 7400 + 250·id (+ offsets); ids above 101 overflow the
+# port range for participant ids beyond ~120, so stay inside [1, 101].
+DOMAIN_ID_RANGE = (1, 101)
+
+
+def default_domain_id(seed: int | None = None) -> int:
+    """A domain id unlikely to collide with a concurrent run on this host (derived from the pid)."""
+    lo, hi = DOMAIN_ID_RANGE
+    return lo + ((os.getpid() if seed is None else seed) % (hi - lo + 1))
+
+
+def isolated_ros_env(domain_id: int, scratch: Path, base: dict | None = None) -> dict:
+    """Environment for nodes that must not talk to anything else on the machine or network."""
+    env = dict(os.environ if base is None else base)
+    scratch = Path(scratch)
+    (scratch / 'ros_log').mkdir(parents=True, exist_ok=True)
+    (scratch / 'home').mkdir(parents=True, exist_ok=True)
+    env.update(ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               ROS_LOG_DIR=str(scratch / 'ros_log'), HOME=str(scratch / 'home'),
+               PYTHONUNBUFFERED='1')
+    env.pop('ROS_STATIC_PEERS', None)
+    return env
+
+
+def resolve_executable(package: str, executable: str) -> Path:
+    """What `ros2 run` does: <prefix of package in the ament index>/lib/<package>/<executable>."""
+    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+    try:
+        prefix = get_package_prefix(package)
+    except PackageNotFoundError:
+        raise FileNotFoundError(f'package {package!r} is not in the ament index '
+                                f'(AMENT_PREFIX_PATH); did you source install/setup.bash?') from None
+    path = Path(prefix) / 'lib' / package / executable
+    if not os.access(path, os.X_OK):
+        raise FileNotFoundError(f'{path} is not an executable of package {package!r}')
+    return path
+
+
+def ros2_run_command(package: str, executable: str, ros_args=(), args=()) -> list:
+    """`ros2 run <pkg> <exe> [args] --ros-args ...` if the ros2 CLI exists, else the same executable."""
+    ros_part = ['--ros-args', *ros_args] if ros_args else []
+    if shutil.which('ros2'):
+        return ['ros2', 'run', package, executable, *args, *ros_part]
+    return [str(resolve_executable(package, executable)), *args, *ros_part]
+
+
+@dataclass
+class ManagedProcess:
+    """A child in its own process group, its output in a log file."""
+
+    name: str
+    command: list
+    log_path: Path
+    popen: subprocess.Popen = field(repr=False)
+
+    def poll(self):
+        return self.popen.poll()
+
+    def log_tail(self, lines: int = 30) -> str:
+        try:
+            return '\n'.join(self.log_path.read_text(errors='replace').splitlines()[-lines:])
+        except OSError:
+            return '(no log)'
+
+
+def start_process(name: str, command: list, env: dict, log_dir: Path, cwd=None) -> ManagedProcess:
+    log_dir = Path(log_dir)
+    log_dir.mkdir(parents=True, exist_ok=True)
+    log_path = log_dir / f'{name}.log'
+    with open(log_path, 'wb') as log:
+        popen = subprocess.Popen(command, env=env, cwd=cwd, stdout=log, stderr=subprocess.STDOUT,
+                                 stdin=subprocess.DEVNULL, start_new_session=True)
+    return ManagedProcess(name, list(command), log_path, popen)
+
+
+def _signal_group(proc: ManagedProcess, sig) -> None:
+    try:
+        os.killpg(proc.popen.pid, sig)
+    except (ProcessLookupError, PermissionError):
+        pass
+
+
+def stop_processes(procs, grace: float = 5.0) -> None:
+    """SIGINT every group (nodes shut down cleanly), then SIGTERM, then SIGKILL after ``grace`` s each.
+
+    Groups are signalled even after the leader exited, so grandchildren (`ros2 run` wrappers,
+    helpers a node forked) are reaped too.
+    """
+    procs = list(procs)
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+        for p in procs:
+            _signal_group(p, sig)
+        deadline = time.monotonic() + grace
+        for p in procs:
+            try:
+                p.popen.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+        if all(p.poll() is not None and not group_alive(p.popen.pid) for p in procs):
+            return
+
+
+def group_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+        return True
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True

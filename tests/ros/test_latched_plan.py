@@ -1,0 +1,58 @@
+"""Two real node processes on the isolated domain: the planner publishes a plan latched, and a
+subscriber process started only after the plan was published still receives it."""
+import json
+
+import numpy as np
+import pytest
+
+from doc_msgs_py import codecs, topics
+from doc_planner.plan_io import save_plan
+from doc_planner.procs import ros2_run_command
+from tests.conftest import spin_until
+
+pytestmark = pytest.mark.ros
+
+
+def _write_plan(tmp_path):
+    nx, ny, k1 = 8, 6, 3
+    x = (np.arange(nx) + 0.5) * 100.0
+    y = (np.arange(ny) + 0.5) * 100.0
+    xx, yy = np.meshgrid(x, y)
+    frames = [np.exp(-((xx - cx) ** 2 + (yy - 300.0) ** 2) / (2 * 150.0 ** 2)) for cx in (200, 400, 600)]
+    density = np.array([f / (f.sum() * 100.0 * 100.0) for f in frames])
+    save_plan(tmp_path, {'t': np.array([0.0, 60.0, 120.0]), 'x': x, 'y': y, 'density': density,
+                         'velocity': np.zeros((k1 - 1, 2, ny, nx)), 'obstacle_mask': np.zeros((ny, nx), bool)},
+              {'J': 0.0})
+    return tmp_path / 'plan.npz', density
+
+
+def test_late_joiner_receives_latched_plan(tmp_path, processes, ros_node):
+    plan_file, density = _write_plan(tmp_path)
+    status = []
+    ros_node.create_subscription(topics.PLANNER_STATUS.msg_type, topics.PLANNER_STATUS.name,
+                                 lambda m: status.append(codecs.decode_report(m)), topics.PLANNER_STATUS.qos)
+    planner = processes('planner', ros2_run_command('doc_planner', 'planner', ros_args=[
+        '-p', f'plan_file:={plan_file}', '-p', 'plan_version:=5']))
+    assert spin_until(ros_node, lambda: any(s.message == 'done' for s in status), timeout=60), planner.log_tail()
+
+    # Only now does the second process start: it can only get the plan through transient_local.
+    echo = processes('echo', ros2_run_command('doc_planner', 'doc-swarm',
+                                              args=['topics', 'echo', topics.PLAN.name, '--once', '--timeout', '60']))
+    assert echo.popen.wait(timeout=90) == 0, echo.log_tail()
+    lines = [ln for ln in echo.log_path.read_text().splitlines() if ln.startswith('{')]
+    view = json.loads(lines[0])
+    assert view['version'] == 5 and view['frames'] == 3 and (view['nx'], view['ny']) == (8, 6)
+    assert view['x'] == [0.0, 800.0] and view['y'] == [0.0, 600.0]
+    assert view['mass'][0] == pytest.approx(1.0, abs=1e-9)
+    assert planner.poll() is None, 'planner must keep running after publishing'
+
+
+def test_planner_failure_is_a_status_not_a_crash(tmp_path, processes, ros_node):
+    status = []
+    ros_node.create_subscription(topics.PLANNER_STATUS.msg_type, topics.PLANNER_STATUS.name,
+                                 lambda m: status.append(codecs.decode_report(m)), topics.PLANNER_STATUS.qos)
+    planner = processes('planner', ros2_run_command('doc_planner', 'planner', ros_args=[
+        '-p', f'plan_file:={tmp_path / "missing.npz"}']))
+    assert spin_until(ros_node, lambda: any(s.level == 'error' for s in status), timeout=60), planner.log_tail()
+    assert 'failed' in status[-1].message
+    assert planner.poll() is None

@@ -1,0 +1,143 @@
+"""Scenario loading: unit conversion to SI and one-line errors that name the offending key."""
+import copy
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+
+from doc_msgs_py.scenario import ScenarioError, load_scenario, parse_scenario
+
+BASE = {
+    'name': 'unit',
+    'units': {'length': 'km', 'time': 'h'},
+    'workspace': {'x': [0, 16], 'y': [0, 16]},
+    'grid': {'nx': 30, 'ny': 30},
+    'time': {'horizon': 15.0, 'plan_dt': 1.0, 'control_dt': 0.000833, 'tick': 0.0167},
+    'obstacles': [{'type': 'polygon', 'points': [[6, 6], [9, 6], [9, 9], [6, 9]]},
+                  {'type': 'circle', 'center': [12, 4], 'radius': 1.5}],
+    'agents': {'count': 100, 'model': 'unicycle', 'speed': 0.5, 'max_turn_rate': 0.52,
+               'comm_radius': 4.0, 'kde_bandwidth': 0.5, 'lookahead': 0.05},
+    'initial': {'gmm': [{'weight': 1.0, 'mean': [3, 12], 'cov': [[1, 0], [0, 1]]}]},
+    'objective': {'type': 'coverage', 'weights': {'coverage': 1, 'energy': 0.1},
+                  'coverage': {'k': 2, 'sensor_range': 0.55, 'target_speed': 0.2, 'targets_mc': 1000,
+                               'heading': {'intervals': [[0.0, 0.52]]},
+                               'target': {'gmm': [
+                                   {'weight': 0.5, 'mean': [2, 2], 'cov': [[1, 0], [0, 1]]},
+                                   {'weight': 0.5, 'mean': [3, 4], 'cov': [[1, 0], [0, 1]]}]}}},
+    'planner': {'method': 'indirect', 'components': 6, 'max_iter': 200},
+    'seed': 1,
+}
+
+
+def with_change(path, value):
+    data = copy.deepcopy(BASE)
+    keys = path.split('.')
+    target = data
+    for k in keys[:-1]:
+        target = target[int(k)] if isinstance(target, list) else target[k]
+    last = keys[-1]
+    if value is DELETE:
+        del target[last]
+    elif isinstance(target, list):
+        target[int(last)] = value
+    else:
+        target[last] = value
+    return data
+
+
+DELETE = object()
+
+
+def test_valid_scenario_converts_to_si():
+    s = parse_scenario(copy.deepcopy(BASE))
+    assert s.workspace == (0.0, 16000.0, 0.0, 16000.0)
+    assert s.time.horizon == pytest.approx(15 * 3600)
+    assert s.time.control_dt == pytest.approx(3.0, rel=1e-3)     # the paper's 3 s step
+    assert s.time.frames == 16
+    assert s.agents.speed == pytest.approx(0.5 * 1000 / 3600)
+    assert s.agents.max_turn_rate == 0.52                         # rad/s is never converted
+    assert s.objective.coverage.sensor_range == pytest.approx(550.0)
+    assert s.objective.coverage.target.covs[0] == pytest.approx(np.eye(2) * 1e6)
+    assert s.obstacles[1].radius == pytest.approx(1500.0)
+    assert s.units.length == 1000.0 and s.units.time == 3600.0
+
+
+@pytest.mark.parametrize('path, value, key, words', [
+    ('agents.count', -3, 'agents.count', 'must be a positive integer, got -3'),
+    ('agents.count', 2.5, 'agents.count', 'positive integer'),
+    ('agents.speed', 'fast', 'agents.speed', 'finite number'),
+    ('agents.model', 'bicycle', 'agents.model', 'must be one of'),
+    ('agents.comm_radius', 0, 'agents.comm_radius', 'positive'),
+    ('agents.comm_radius', DELETE, 'agents.comm_radius', 'is required'),
+    ('workspace.x', [5, 1], 'workspace.x', 'low < high'),
+    ('grid.nx', 0, 'grid.nx', 'positive integer'),
+    ('grid.ny', 100000, 'grid.ny', 'at most'),
+    ('time.plan_dt', 0.7, 'time.plan_dt', 'whole frames'),
+    ('time.control_dt', 1.0, 'time.control_dt', 'must not exceed time.tick'),
+    ('time.horizon', float('nan'), 'time.horizon', 'finite number'),
+    ('units.length', 'mile', 'units.length', 'must be one of'),
+    ('initial.gmm.0.cov', [[1, 2], [2, 1]], 'initial.gmm[0].cov', 'positive definite'),
+    ('initial.gmm.0.cov', [[1, 0.5], [0.2, 1]], 'initial.gmm[0].cov', 'symmetric'),
+    ('initial.gmm.0.weight', -1.0, 'initial.gmm[0].weight', 'non-negative'),
+    ('initial.gmm.0.mean', [30, 3], 'initial.gmm[0].mean', 'inside the workspace'),
+    ('initial.gmm', [], 'initial.gmm', 'non-empty'),
+    ('obstacles.0.points', [[0, 0], [1, 1], [2, 2]], 'obstacles[0].points', 'degenerate'),
+    ('obstacles.0.points', [[0, 0], [1, 1]], 'obstacles[0].points', 'at least 3 points'),
+    ('obstacles.1.radius', -1, 'obstacles[1].radius', 'positive'),
+    ('obstacles.1.type', 'star', 'obstacles[1].type', 'must be one of'),
+    ('objective.type', 'dance', 'objective.type', 'must be one of'),
+    ('objective.weights', {'kl': -1}, 'objective.weights.kl', 'non-negative'),
+    ('objective.weights', {'speed': 1}, 'objective.weights.speed', 'must be one of'),
+    ('objective.coverage.k', 0, 'objective.coverage.k', 'positive integer'),
+    ('objective.coverage.heading', {'intervals': [[1.0, 0.5]]}, 'objective.coverage.heading.intervals[0]',
+     'low < high'),
+    ('planner.method', 'magic', 'planner.method', 'must be one of'),
+    ('seed', -4, 'seed', 'non-negative integer'),
+    ('name', '', 'name', 'non-empty string'),
+])
+def test_invalid_scenario_names_the_key(path, value, key, words):
+    with pytest.raises(ScenarioError) as err:
+        parse_scenario(with_change(path, value))
+    assert err.value.key == key
+    assert str(err.value).startswith(f'{key}: ')
+    assert words in str(err.value)
+    assert '\n' not in str(err.value)
+
+
+def test_weights_must_sum_to_one():
+    data = with_change('initial.gmm.0.weight', 0.8)
+    with pytest.raises(ScenarioError, match=r'^initial\.gmm: weights must sum to 1, got 0\.8$'):
+        parse_scenario(data)
+
+
+def test_navigation_requires_goal():
+    data = with_change('objective', {'type': 'navigation', 'weights': {'kl': 1}})
+    with pytest.raises(ScenarioError, match=r'^goal: is required'):
+        parse_scenario(data)
+
+
+def test_bad_yaml_and_missing_file(tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('name: [unclosed\n')
+    with pytest.raises(ScenarioError, match=r'not valid YAML at line'):
+        load_scenario(bad)
+    with pytest.raises(ScenarioError, match=r'cannot read'):
+        load_scenario(tmp_path / 'absent.yaml')
+
+
+def test_cli_exits_2_on_invalid_scenario(tmp_path):
+    path = tmp_path / 'invalid.yaml'
+    path.write_text(yaml.safe_dump(with_change('agents.count', -3)))
+    result = subprocess.run([sys.executable, '-m', 'doc_planner.cli', 'validate', str(path)],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines() == [
+        'doc-swarm: invalid scenario: agents.count: must be a positive integer, got -3']
+
+
+def test_shipped_scenarios_are_valid():
+    from pathlib import Path
+    for path in sorted((Path(__file__).parents[2] / 'scenarios').glob('*.yaml')):
+        load_scenario(path)
