@@ -45,11 +45,12 @@ def test_plan_roundtrip(ros_node):
 def test_kernel_message_roundtrip(ros_node):
     rows = np.array([[0, 10.0, 1.5, -2.0, 0.3, 0.2], [7, 9.5, 100.0, 50.0, -3.0, 0.0]])
     msg = codecs.KernelMessage(kind=codecs.KIND_PUSH, sender_id=7, dest_id=0, sender_xy=(100.0, 50.0),
-                               stamp=10.0, rows=rows)
+                               stamp=10.0, rows=rows, digest=(2, 2 ** 53 - 1))
     wire = _through_ros(ros_node, topics.GOSSIP_CELL, codecs.encode_kernel_message(msg),
                         topics.GOSSIP_CELL.resolve(cx=1, cy=2))
     got = codecs.decode_kernel_message(wire)
     assert (got.kind, got.sender_id, got.dest_id, got.sender_xy, got.stamp) == (1, 7, 0, (100.0, 50.0), 10.0)
+    assert got.digest == (2, 2 ** 53 - 1)
     np.testing.assert_array_equal(got.rows, rows)
 
 
@@ -132,6 +133,8 @@ def _kernel_msg(**changes):
     (_kernel_msg(kind=5), codecs.FieldError, 'unknown kind'),
     (_kernel_msg(sender_id=1.5), codecs.FieldError, 'sender/dest'),
     (_kernel_msg(dest_id=-7), codecs.FieldError, 'sender/dest'),
+    (_kernel_msg(digest=(3, 2 ** 53)), codecs.FieldError, 'digest'),
+    (_kernel_msg(digest=(-1, 0)), codecs.FieldError, 'digest'),
     (_kernel_msg(rows=np.array([[1.2, 1.0, 0.0, 0.0, 0.0, 0.1]])), codecs.FieldError, 'kernel ids'),
     (_kernel_msg(rows=np.array([[1, 1.0, 0.0, 0.0, 0.0, -0.1]])), codecs.FieldError, 'speed'),
     (_kernel_msg(rows=np.array([[1, np.nan, 0.0, 0.0, 0.0, 0.1]])), codecs.NonFiniteError, 'non-finite'),

@@ -9,8 +9,10 @@ Wire formats (std_msgs/Float64MultiArray keeps ``data[:layout.data_offset]`` as 
   ``[format=1, plan_version, x_min, x_max, y_min, y_max, t_0 … t_K]`` (m, s); data after the header is
   ℘*(x, t_k) in 1/m² at cell centres (cell i, j centred at x_min + (j + ½)dx, y_min + (i + ½)dy).
 * kernel message (gossip) — dims ``kernel, field`` (sizes n, 6); header
-  ``[format=1, kind, sender_id, dest_id, sender_x, sender_y, stamp]``; rows ⟨id, stamp, x, y, θ, v⟩
-  (–, s, m, m, rad, m/s). kind 0 beacon, 1 push, 2 reply; dest_id −1 = broadcast.
+  ``[format=1, kind, sender_id, dest_id, sender_x, sender_y, stamp, digest_count, digest_hash]``;
+  rows ⟨id, stamp, x, y, θ, v⟩ (–, s, m, m, rad, m/s). kind 0 beacon, 1 push, 2 reply; dest_id −1 =
+  broadcast; the digest (number of kernels the sender holds, 53-bit hash of their ids and stamps)
+  lets receivers tell whether the sender may know something they don't.
 * agent state — nav_msgs/Odometry in frame ``map``: pose (m, yaw quaternion), twist in the body frame
   (linear.x = speed m/s, angular.z = turn rate rad/s), header.stamp = the sim tick it completes.
 * key/value reports (scores, planner status) — diagnostic_msgs/DiagnosticArray with one status whose
@@ -30,7 +32,9 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 FORMAT_VERSION = 1.0
 PLAN_HEADER = ('format', 'plan_version', 'x_min', 'x_max', 'y_min', 'y_max')
-KERNEL_HEADER = ('format', 'kind', 'sender_id', 'dest_id', 'sender_x', 'sender_y', 'stamp')
+KERNEL_HEADER = ('format', 'kind', 'sender_id', 'dest_id', 'sender_x', 'sender_y', 'stamp', 'digest_count',
+                 'digest_hash')
+MAX_DIGEST_HASH = 2 ** 53
 KERNEL_FIELDS = ('id', 'stamp', 'x', 'y', 'theta', 'v')
 KIND_BEACON, KIND_PUSH, KIND_REPLY = 0, 1, 2
 MAX_GRID_CELLS_PER_AXIS = 4096
@@ -230,12 +234,14 @@ class KernelMessage:
     sender_xy: tuple
     stamp: float
     rows: np.ndarray          # (n, 6): id, stamp, x, y, θ, v
+    digest: tuple = (0, 0)    # (count, hash) of the sender's kernel set
 
 
 def encode_kernel_message(message: KernelMessage) -> Float64MultiArray:
     rows = np.asarray(message.rows, dtype=float).reshape(-1, len(KERNEL_FIELDS))
     header = [FORMAT_VERSION, float(message.kind), float(message.sender_id), float(message.dest_id),
-              float(message.sender_xy[0]), float(message.sender_xy[1]), float(message.stamp)]
+              float(message.sender_xy[0]), float(message.sender_xy[1]), float(message.stamp),
+              float(message.digest[0]), float(message.digest[1])]
     msg = Float64MultiArray()
     msg.layout.dim = _dims(('kernel', 'field'), rows.shape)
     msg.layout.data_offset = len(header)
@@ -265,13 +271,16 @@ def decode_kernel_message(msg: Float64MultiArray) -> KernelMessage:
         raise FieldError(f'kernel message: unknown kind {kind!r}')
     if not _is_integral([sender, dest]) or sender < 0 or dest < -1:
         raise FieldError(f'kernel message: bad sender/dest ids {sender!r}/{dest!r}')
+    digest = header[7:9]
+    if not _is_integral(digest) or digest.min() < 0 or digest[1] >= MAX_DIGEST_HASH:
+        raise FieldError(f'kernel message: bad digest {digest.tolist()!r}')
     if rows.size and (not _is_integral(rows[:, 0]) or rows[:, 0].min() < 0):
         raise FieldError('kernel message: kernel ids must be non-negative integers')
     if rows.size and rows[:, 5].min() < 0:
         raise FieldError('kernel message: kernel speed v must be non-negative')
     return KernelMessage(kind=int(kind), sender_id=int(sender), dest_id=int(dest),
                          sender_xy=(float(header[4]), float(header[5])), stamp=float(header[6]),
-                         rows=rows.copy())
+                         rows=rows.copy(), digest=(int(digest[0]), int(digest[1])))
 
 
 # ---------------------------------------------------------------- agent state

@@ -68,7 +68,11 @@ SCORE = TopicSpec('/doc/score', DiagnosticArray, RELIABLE_STREAM, 'monitor', 'la
                   'per-tick scores: KL to goal and plan, L(t), running J, coverage, violations, '
                   'agents heard/lost, message counters')
 
-ALL_TOPICS = (PLAN, PLAN_CURRENT, PLANNER_STATUS, CLOCK, AGENT_STATE, GOSSIP_CELL, SCORE)
+AGENT_STATS = TopicSpec('/doc/agent_stats', DiagnosticArray, GOSSIP, 'agent', 'monitor',
+                        'per-robot message counters (gossip sent/received/accepted/dropped by reason, '
+                        'malformed), every few ticks and at shutdown; status name robot_<i>')
+
+ALL_TOPICS = (PLAN, PLAN_CURRENT, PLANNER_STATUS, CLOCK, AGENT_STATE, GOSSIP_CELL, AGENT_STATS, SCORE)
 
 
 def topic_table_markdown() -> str:

@@ -27,7 +27,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser('validate', help='check a scenario file and exit (0 valid, 2 invalid)')
     p.add_argument('scenario')
     p.set_defaults(func=_cmd_validate)
-    from doc_planner import inspect_topics
+    from doc_planner import inspect_topics, plan_cli, run_cli, score_cli
+    plan_cli.add_parser(sub)
+    run_cli.add_parser(sub)
+    score_cli.add_parser(sub)
     inspect_topics.add_parser(sub)
     sub.choices['topics'].set_defaults(func=inspect_topics.run)
     return parser

@@ -6,6 +6,7 @@ scenario : str      scenario file or shipped name (required unless plan_file is 
 plan_file : str     publish this plan.npz (from `doc-swarm plan`) instead of solving
 method : str        'indirect' | 'direct' | '' (the scenario's planner.method)
 plan_version : int  version stamped on the plan (agents switch to a newer version cleanly)
+save_dir : str      also write plan.npz / plan.json there (the launcher's run directory)
 
 Publishes /doc/planner/status (latched) while solving and when done or failed; a planning failure
 is reported there with its reason and logged, the node keeps running. /doc/plan/current carries
@@ -24,7 +25,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from doc_msgs_py import topics
 from doc_msgs_py.codecs import (KeyValueReport, decode_clock, encode_plan, encode_plan_frame_grid,
                                 encode_report)
-from doc_planner.plan_io import arrays_to_density_plan, load_plan_arrays
+from doc_planner.plan_io import arrays_to_density_plan, load_plan_arrays, save_plan
 
 
 class PlannerNode(Node):
@@ -35,6 +36,7 @@ class PlannerNode(Node):
         self.declare_parameter('plan_file', '', describe('publish this plan.npz instead of solving'))
         self.declare_parameter('method', '', describe("'indirect', 'direct' or '' for the scenario's"))
         self.declare_parameter('plan_version', 0, describe('version stamped on the published plan'))
+        self.declare_parameter('save_dir', '', describe('also write plan.npz and plan.json here'))
         self._plan_pub = self.create_publisher(topics.PLAN.msg_type, topics.PLAN.name, topics.PLAN.qos)
         self._status_pub = self.create_publisher(topics.PLANNER_STATUS.msg_type, topics.PLANNER_STATUS.name,
                                                  topics.PLANNER_STATUS.qos)
@@ -60,6 +62,8 @@ class PlannerNode(Node):
                 summary = {}
             else:
                 arrays, summary = self._solve()
+            if self.get_parameter('save_dir').value:
+                save_plan(self.get_parameter('save_dir').value, arrays, summary)
             plan = arrays_to_density_plan(arrays, version=version)
             self._plan_pub.publish(encode_plan(plan))
         except Exception as exc:  # a failed plan is a status, not a crash

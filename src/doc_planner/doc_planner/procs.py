@@ -22,15 +22,19 @@ def default_domain_id(seed: int | None = None) -> int:
     return lo + ((os.getpid() if seed is None else seed) % (hi - lo + 1))
 
 
-def isolated_ros_env(domain_id: int, scratch: Path, base: dict | None = None) -> dict:
-    """Environment for nodes that must not talk to anything else on the machine or network."""
+def isolated_ros_env(domain_id: int, scratch: Path, base: dict | None = None, own_home: bool = True) -> dict:
+    """Environment for nodes that must not talk to anything else on the machine or network.
+
+    ROS logs go to ``scratch/ros_log``; with ``own_home`` (tests) HOME becomes ``scratch/home`` too.
+    """
     env = dict(os.environ if base is None else base)
     scratch = Path(scratch)
     (scratch / 'ros_log').mkdir(parents=True, exist_ok=True)
-    (scratch / 'home').mkdir(parents=True, exist_ok=True)
     env.update(ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               ROS_LOG_DIR=str(scratch / 'ros_log'), HOME=str(scratch / 'home'),
-               PYTHONUNBUFFERED='1')
+               ROS_LOG_DIR=str(scratch / 'ros_log'), PYTHONUNBUFFERED='1')
+    if own_home:
+        (scratch / 'home').mkdir(parents=True, exist_ok=True)
+        env['HOME'] = str(scratch / 'home')
     env.pop('ROS_STATIC_PEERS', None)
     return env
 

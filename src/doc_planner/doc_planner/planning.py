@@ -1,0 +1,138 @@
+"""From a validated Scenario (SI) to a solved plan: problem set-up in scenario units, solve, back to SI.
+
+The optimiser works in the scenario's own units (e.g. km and h) because the paper's cost weights
+(w_d = 20, w_e = 1, ...) are stated in them; J and its terms are reported in those units. What
+leaves this module (plan.npz, the /doc/plan message) is SI.
+"""
+from __future__ import annotations
+
+import resource
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from doc_msgs_py.scenario import CircleObstacle, GMMSpec, PolygonObstacle, Scenario
+
+from .costs import KLTerm, kl_divergence, navigation_terms
+from .currents import current_velocity
+from .gmm import gmm_density
+from .grid import Grid
+from .problem import DOCProblem, PlanResult
+
+
+@dataclass(frozen=True)
+class ScaledScenario:
+    """The pieces of a scenario expressed in its own units (length L, time T)."""
+
+    grid: Grid
+    times: np.ndarray
+    initial_density: np.ndarray
+    goal_density: np.ndarray | None
+    L: float
+    T: float
+
+
+def scaled_obstacles(scenario: Scenario) -> tuple:
+    L = scenario.units.length
+    return tuple(CircleObstacle(o.center / L, o.radius / L) if isinstance(o, CircleObstacle)
+                 else PolygonObstacle(o.points / L) for o in scenario.obstacles)
+
+
+def scaled_gmm(spec: GMMSpec, L: float) -> GMMSpec:
+    return GMMSpec(spec.weights, spec.means / L, spec.covs / L ** 2)
+
+
+def density_on_grid(grid: Grid, spec: GMMSpec) -> np.ndarray:
+    """A GMM on the cell centres, zero in obstacle cells, renormalised to integrate to 1 on the grid."""
+    p = gmm_density(grid.centres(), spec.weights, spec.means, spec.covs).reshape(grid.shape)
+    p[grid.obstacle_mask()] = 0.0
+    return p / grid.integrate(p)
+
+
+def scale_scenario(scenario: Scenario) -> ScaledScenario:
+    L, T = scenario.units.length, scenario.units.time
+    x_min, x_max, y_min, y_max = (v / L for v in scenario.workspace)
+    grid = Grid(x_min, x_max, y_min, y_max, scenario.nx, scenario.ny, scaled_obstacles(scenario))
+    times = np.linspace(0.0, scenario.time.horizon / T, scenario.time.frames)
+    p0 = density_on_grid(grid, scaled_gmm(scenario.initial, L))
+    goal = None if scenario.goal is None else density_on_grid(grid, scaled_gmm(scenario.goal, L))
+    return ScaledScenario(grid, times, p0, goal, L, T)
+
+
+def build_problem(scenario: Scenario, scaled: ScaledScenario | None = None) -> DOCProblem:
+    """The DOCProblem of a scenario (navigation (7.3) or coverage (8.15)) in scenario units."""
+    s = scaled or scale_scenario(scenario)
+    L, T, grid = s.L, s.T, s.grid
+    w = scenario.objective.weights
+    ob = scenario.objective
+    rho0 = ob.obstacle_rho0 / L
+    if ob.type == 'navigation':
+        terms = navigation_terms(grid, s.goal_density, w['kl'], w['obstacle'], w['energy'],
+                                 eta=ob.obstacle_eta, rho0=rho0)
+    else:
+        from .coverage import CoverageTerm
+        cv = ob.coverage
+        terms = navigation_terms(grid, None, 0.0, w['obstacle'], w['energy'], eta=ob.obstacle_eta, rho0=rho0)
+        terms.insert(0, CoverageTerm(grid, s.times, scaled_gmm(cv.target, L), cv.heading_intervals,
+                                     cv.target_speed * T / L, cv.sensor_range / L, scenario.agents.count, cv.k,
+                                     weight=w['coverage']))
+    currents = None
+    if scenario.currents:
+        flow = current_velocity(grid.centres() * L, scenario.currents) * T / L
+        currents = flow.T.reshape(2, grid.ny, grid.nx)
+    sigma = scenario.agents.noise_sigma * np.sqrt(T) / L
+    return DOCProblem(grid=grid, times=s.times, initial_density=s.initial_density, terms=terms,
+                      max_speed=scenario.agents.speed * T / L, diffusion=0.5 * sigma ** 2, currents=currents)
+
+
+def solve_problem(scenario: Scenario, problem: DOCProblem, method: str, callback=None) -> PlanResult:
+    pl = scenario.planner
+    if method == 'indirect':
+        from .indirect import solve_indirect
+        return solve_indirect(problem, basis_size=pl.basis, max_iter=pl.max_iter, tol=pl.tol, callback=callback)
+    if method == 'direct':
+        from .direct import solve_direct
+        formation = scenario.objective.formation_edge
+        return solve_direct(problem, components=pl.components, max_iter=pl.max_iter, tol=pl.tol,
+                            callback=callback, formation=None if formation is None else formation / scenario.units.length)
+    raise ValueError(f"method must be 'indirect' or 'direct', got {method!r}")
+
+
+def peak_memory_mb() -> float:
+    """Peak resident set size of this process so far (Linux ru_maxrss is in KiB)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def solve_scenario(scenario: Scenario, method: str | None = None, callback=None):
+    """Solve and return (plan arrays in SI for plan.npz, summary dict for plan.json)."""
+    method = method or scenario.planner.method
+    scaled = scale_scenario(scenario)
+    problem = build_problem(scenario, scaled)
+    started = time.perf_counter()
+    result = solve_problem(scenario, problem, method, callback)
+    wall = time.perf_counter() - started
+    L, T, grid = scaled.L, scaled.T, scaled.grid
+    arrays = {
+        't': result.times * T,
+        'x': grid.x * L,
+        'y': grid.y * L,
+        'density': result.density / L ** 2,
+        'velocity': result.velocity * (L / T),
+        'obstacle_mask': grid.obstacle_mask(),
+    }
+    summary = {
+        'scenario': scenario.name, 'method': method, 'J': float(result.J),
+        'cost_terms': {k: float(v) for k, v in result.terms.items()},
+        'lagrangian': [float(v) for v in result.lagrangian],
+        'iterations': int(result.nit), 'grad_norm': float(result.grad_norm), 'success': bool(result.success),
+        'message': result.message, 'runtime_s': wall, 'peak_memory_mb': peak_memory_mb(),
+        'units': {'length': scenario.units.length_name, 'time': scenario.units.time_name},
+        'J_initial': float(result.extra.get('J_initial', float('nan'))),
+    }
+    if scaled.goal_density is not None:
+        goal = KLTerm(scaled.goal_density, grid.cell_area)   # its floor is the planner's
+        kl = lambda p: float(kl_divergence(p, goal.g, grid.cell_area, goal.floor))  # noqa: E731
+        summary['kl_goal_initial'] = kl(result.density[0])
+        summary['kl_goal_final'] = kl(result.density[-1])
+    return arrays, summary

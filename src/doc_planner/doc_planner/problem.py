@@ -1,0 +1,137 @@
+"""The discretised DOC problem shared by the direct and indirect methods (3.10), (6.5), (7.3).
+
+Time quadrature of the running cost (right-end rule):
+
+    J = Σ_{k=1..K} dt_k · L(℘_k, u_{k−1}),   dt_k = t_k − t_{k−1},
+
+i.e. each interval is charged with the density reached at its end under the control that produced
+it; ℘_0 is given, so it carries no cost (a control cannot change it). L(t_0) is still reported,
+evaluated with the control of interval 0, so plots of L(t) start at t_0. There is no terminal
+cost φ (the seed's navigation and coverage costs have none).
+
+L(t) = Σ_terms weight · value(℘, u): see :class:`CostTerm`.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol, Sequence, runtime_checkable
+
+import numpy as np
+
+from .grid import Grid
+
+
+@runtime_checkable
+class CostTerm(Protocol):
+    """A running-cost term of the Lagrangian L(t)."""
+
+    name: str       # 'kl', 'obstacle', 'energy', 'coverage', 'formation', ...
+    weight: float
+
+    def value_and_grad(self, k: int, p: np.ndarray, u: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+        """Value at frame k (enters L with +weight), d value/dp (ny, nx) — derivative w.r.t. the
+        cell values p[i, j], NOT divided by cell area — and d value/du (2, ny, nx) (zeros if the
+        term does not depend on u)."""
+        ...
+
+
+@dataclass
+class DOCProblem:
+    """One planning problem, in the caller's consistent units (e.g. km and h)."""
+
+    grid: Grid
+    times: np.ndarray              # (K+1,) frame times t_0..t_K
+    initial_density: np.ndarray    # (ny, nx), grid.integrate(p0) == 1, zero in obstacle cells
+    terms: Sequence[CostTerm]
+    max_speed: float               # |u| <= max_speed everywhere
+    diffusion: float = 0.0         # ν in (3.4), length²/time
+    currents: np.ndarray | None = None   # (2, ny, nx) additive drift at cell centres (7.2.2), not a control
+
+    def __post_init__(self):
+        self.times = np.asarray(self.times, dtype=float)
+        self.initial_density = np.asarray(self.initial_density, dtype=float)
+        if self.times.ndim != 1 or self.times.size < 2 or np.any(np.diff(self.times) <= 0):
+            raise ValueError(f'times must be strictly increasing with at least 2 entries, got {self.times}')
+        if self.initial_density.shape != self.grid.shape:
+            raise ValueError(f'initial_density shape {self.initial_density.shape} != grid shape {self.grid.shape}')
+        if np.any(self.initial_density < 0):
+            raise ValueError('initial_density has negative values')
+        mass = float(self.grid.integrate(self.initial_density))
+        if abs(mass - 1.0) > 1e-6:
+            raise ValueError(f'initial_density integrates to {mass}, expected 1')
+        if np.any(self.initial_density[self.grid.obstacle_mask()] != 0):
+            raise ValueError('initial_density must be zero in obstacle cells')
+        if not self.max_speed > 0:
+            raise ValueError(f'max_speed must be positive, got {self.max_speed}')
+        if self.diffusion < 0:
+            raise ValueError(f'diffusion must be >= 0, got {self.diffusion}')
+        if self.currents is not None:
+            self.currents = np.asarray(self.currents, dtype=float)
+            if self.currents.shape != (2,) + self.grid.shape:
+                raise ValueError(f'currents shape {self.currents.shape} != {(2,) + self.grid.shape}')
+
+    @property
+    def n_intervals(self) -> int:
+        return self.times.size - 1
+
+    def drift(self, control: np.ndarray) -> np.ndarray:
+        """Total velocity v = u + currents, (..., 2, ny, nx)."""
+        return control if self.currents is None else control + self.currents
+
+
+@dataclass
+class PlanResult:
+    """Outcome of a DOC solve, modelled on ``scipy.optimize.OptimizeResult``."""
+
+    method: str
+    times: np.ndarray          # (K+1,)
+    density: np.ndarray        # (K+1, ny, nx), integrates to 1 per frame
+    velocity: np.ndarray       # (K, 2, ny, nx) the CONTROL u per interval at cell centres (currents excluded)
+    J: float
+    terms: dict                # name -> weight * time-integral of that term (sum over terms == J)
+    lagrangian: np.ndarray     # (K+1,) L(t_k); L(t_0) evaluated with u of interval 0
+    nit: int
+    grad_norm: float
+    success: bool
+    message: str
+    runtime_s: float
+    x: np.ndarray              # the optimiser's variables at the solution
+    extra: dict = field(default_factory=dict)   # method-specific diagnostics (basis size, substeps, ...)
+
+
+def lagrangian(terms: Sequence[CostTerm], k: int, p: np.ndarray, u: np.ndarray):
+    """L(t_k) = Σ weight·value and its derivatives.
+
+    Returns (L, per-term dict name -> weight·value, dL/dp (ny, nx), dL/du (2, ny, nx)); terms
+    sharing a name are summed under it.
+    """
+    total = 0.0
+    per_term: dict = {}
+    d_p = np.zeros(np.shape(p))
+    d_u = np.zeros(np.shape(u))
+    for term in terms:
+        value, g_p, g_u = term.value_and_grad(k, p, u)
+        weighted = term.weight * float(value)
+        total += weighted
+        per_term[term.name] = per_term.get(term.name, 0.0) + weighted
+        d_p += term.weight * g_p
+        d_u += term.weight * g_u
+    return total, per_term, d_p, d_u
+
+
+def total_cost(problem: DOCProblem, density: np.ndarray, velocity: np.ndarray):
+    """J by the right-end rule (module docstring), its per-term split and L(t_k).
+
+    ``density`` (K+1, ny, nx), ``velocity`` (K, 2, ny, nx) control. Returns
+    (J, terms dict name -> weight·∫term dt, L (K+1,)).
+    """
+    n_frames = problem.times.size
+    dts = np.diff(problem.times)
+    lag = np.empty(n_frames)
+    terms: dict = {}
+    for k in range(n_frames):
+        lag[k], per_term, _, _ = lagrangian(problem.terms, k, density[k], velocity[max(k - 1, 0)])
+        if k > 0:
+            for name, value in per_term.items():
+                terms[name] = terms.get(name, 0.0) + dts[k - 1] * value
+    return float(np.dot(dts, lag[1:])), terms, lag
