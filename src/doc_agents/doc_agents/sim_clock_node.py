@@ -1,0 +1,146 @@
+"""sim_clock node: publishes /clock in ticks, lockstep (barrier on agent states) or free-run.
+
+Parameters
+----------
+scenario : str          scenario file/name giving tick, horizon, sim mode and stale timeout
+tick, horizon : float   sim seconds; override the scenario's when > 0
+mode : str              'lockstep' | 'free' | '' (scenario's)
+real_time_factor : float  free-run speed (sim s per wall s); 0 = scenario's
+stale_timeout : float   wall s before a silent agent stops being waited for; 0 = scenario's
+expected_agents : int   lockstep: wait until this many agents reported before the first tick
+
+Agents are discovered from the graph (topics matching /robot_<i>/state); nothing assumes a fixed
+set. Until the run starts, t = 0 is re-published so late agents learn the time and report.
+"""
+from __future__ import annotations
+
+import fnmatch
+import time
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+
+from doc_agents.lockstep import LockstepBarrier
+from doc_msgs_py import topics
+from doc_msgs_py.codecs import DecodeError, decode_agent_state, encode_clock
+
+STATE_PATTERN = topics.AGENT_STATE.name.replace('{robot_id}', '*')
+DISCOVERY_PERIOD_S = 0.5
+STALE_CHECK_PERIOD_S = 0.1
+
+
+class SimClockNode(Node):
+    def __init__(self):
+        super().__init__('sim_clock')
+        d = lambda text: ParameterDescriptor(description=text)  # noqa: E731
+        self.declare_parameter('scenario', '', d('scenario file or shipped name for defaults'))
+        self.declare_parameter('tick', 0.0, d('sim seconds per tick (0: scenario time.tick)'))
+        self.declare_parameter('horizon', 0.0, d('last sim time, s (0: scenario time.horizon)'))
+        self.declare_parameter('mode', '', d("'lockstep' or 'free' ('' : scenario sim.mode)"))
+        self.declare_parameter('real_time_factor', 0.0, d('free-run sim s per wall s (0: scenario)'))
+        self.declare_parameter('stale_timeout', 0.0, d('wall s before a silent agent is stale (0: scenario)'))
+        self.declare_parameter('expected_agents', 0, d('agents to wait for before the first tick'))
+        tick, horizon, mode, rtf, stale = self._settings()
+        self._mode = mode
+        self._barrier = LockstepBarrier(tick=tick, horizon=horizon, stale_timeout=stale,
+                                        expected_agents=self.get_parameter('expected_agents').value)
+        self._pub = self.create_publisher(topics.CLOCK.msg_type, topics.CLOCK.name, topics.CLOCK.qos)
+        self._subscribed = set()
+        self.malformed = 0
+        self._started_wall = time.monotonic()
+        self._running = False
+        self._last_stale_report = set()
+        self.create_timer(DISCOVERY_PERIOD_S, self._discover)
+        if mode == 'free':
+            self.create_timer(tick / rtf, self._free_tick)
+        else:
+            # Ticks advance from the state callback; the timer only catches stale timeouts.
+            self.create_timer(STALE_CHECK_PERIOD_S, self._lockstep_poll)
+        self.create_timer(0.2, self._announce_start)
+        self.get_logger().info(f'{mode} clock: tick {tick:g} s, horizon {horizon:g} s')
+
+    def _settings(self):
+        p = lambda name: self.get_parameter(name).value  # noqa: E731
+        scenario = None
+        if p('scenario'):
+            from doc_planner.scenario_files import load_named_scenario
+            scenario = load_named_scenario(p('scenario'))
+        def pick(value, fallback):
+            if value:
+                return value
+            if scenario is None:
+                raise ValueError('sim_clock needs a scenario or explicit tick/horizon parameters')
+            return fallback()
+        tick = pick(p('tick'), lambda: scenario.time.tick)
+        horizon = pick(p('horizon'), lambda: scenario.time.horizon)
+        mode = pick(p('mode'), lambda: scenario.sim.mode)
+        rtf = pick(p('real_time_factor'), lambda: scenario.sim.real_time_factor)
+        stale = pick(p('stale_timeout'), lambda: scenario.sim.stale_timeout)
+        if mode not in ('lockstep', 'free'):
+            raise ValueError(f"mode must be 'lockstep' or 'free', got {mode!r}")
+        return float(tick), float(horizon), mode, float(rtf), float(stale)
+
+    def _discover(self) -> None:
+        for name, _types in self.get_topic_names_and_types():
+            if name not in self._subscribed and fnmatch.fnmatch(name, STATE_PATTERN):
+                self._subscribed.add(name)
+                self.create_subscription(topics.AGENT_STATE.msg_type, name,
+                                         lambda msg, key=name: self._on_state(key, msg), topics.AGENT_STATE.qos)
+
+    def _on_state(self, key: str, msg) -> None:
+        try:
+            state = decode_agent_state(msg)
+        except DecodeError as exc:
+            self.malformed += 1
+            self.get_logger().warn(f'{key}: rejected state ({exc}); {self.malformed} so far')
+            return
+        self._barrier.report(key, state.stamp)
+        if self._mode == 'lockstep':
+            self._lockstep_poll()
+
+    def _announce_start(self) -> None:
+        """Before the first tick, repeat t = 0 so agents that start late still report."""
+        if self._running:
+            return
+        if self._barrier.ready_to_start(time.monotonic() - self._started_wall) and \
+                not self._barrier.waiting_for():
+            self._running = True
+            self.get_logger().info(f'starting with {len(self._barrier.reported)} agents')
+        self._pub.publish(encode_clock(0.0))
+
+    def _lockstep_poll(self) -> None:
+        if not self._running:
+            return
+        if self._barrier.try_advance(time.monotonic()):
+            self._publish_now()
+        stale = set(self._barrier.stale)
+        if stale != self._last_stale_report:
+            self.get_logger().warn(f'stale agents (not waited for): {sorted(stale)}')
+            self._last_stale_report = stale
+
+    def _free_tick(self) -> None:
+        if self._running and not self._barrier.finished:
+            self._barrier.advance(time.monotonic())
+            self._publish_now()
+
+    def _publish_now(self) -> None:
+        self._pub.publish(encode_clock(self._barrier.now))
+        if self._barrier.finished:
+            self.get_logger().info(f'horizon reached at t = {self._barrier.now:g} s')
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = SimClockNode()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
