@@ -1,0 +1,283 @@
+"""`doc-swarm run SCENARIO ...` — start planner, monitor, sim_clock and the agents, run, report.
+
+Every node is its own process, started through `ros2 run <pkg> <exe> --ros-args ...` when the ros2
+CLI exists, else the same executable from the ament index. The launcher waits on readiness (the
+latched plan, the first tick the sim_clock releases once every agent reports), never on sleeps;
+it stops every process group it started on success, failure and Ctrl-C.
+"""
+from __future__ import annotations
+
+import copy
+import json
+import os
+import signal
+import sys
+import time
+from pathlib import Path
+
+import yaml
+
+from doc_msgs_py.scenario import parse_scenario
+
+from . import procs
+from .scenario_files import resolve_scenario_path
+
+CORE_NODES = ('planner', 'monitor', 'sim_clock')
+
+
+class RunFailed(RuntimeError):
+    pass
+
+
+def resolved_scenario(args):
+    """Scenario file + command-line overrides → (raw dict, validated Scenario). Raises ScenarioError."""
+    path = resolve_scenario_path(args.scenario)
+    raw = yaml.safe_load(path.read_text())
+    raw = copy.deepcopy(raw) if isinstance(raw, dict) else raw
+    if isinstance(raw, dict):
+        if args.agents is not None:
+            raw.setdefault('agents', {})['count'] = args.agents
+        if args.policy is not None:
+            raw['policy'] = args.policy
+        if args.method is not None:
+            raw.setdefault('planner', {})['method'] = args.method
+        if args.seed is not None:
+            raw['seed'] = args.seed
+    return raw, parse_scenario(raw, source=str(path))
+
+
+def agent_commands(scenario_file: Path, count: int, per_process: int, method: str) -> list:
+    """(name, command) per agent process: one node each, or `agent_host` with k nodes."""
+    common = ['-p', f'scenario:={scenario_file}']
+    commands = []
+    for first in range(0, count, per_process):
+        k = min(per_process, count - first)
+        if k == 1:
+            cmd = procs.ros2_run_command('doc_agents', 'agent', ros_args=[
+                '-r', f'__ns:=/robot_{first}', '-p', f'robot_id:={first}', *common])
+            commands.append((f'agent_{first}', cmd))
+        else:
+            cmd = procs.ros2_run_command('doc_agents', 'agent_host', ros_args=[
+                '-p', f'first_robot_id:={first}', '-p', f'count:={k}', *common])
+            commands.append((f'agents_{first}-{first + k - 1}', cmd))
+    return commands
+
+
+class Watcher:
+    """The launcher's own rclpy node: planner status, clock and scores."""
+
+    def __init__(self):
+        import rclpy
+        from doc_msgs_py import topics
+        from doc_msgs_py.codecs import DecodeError, decode_clock, decode_report
+        self._rclpy = rclpy
+        rclpy.init()
+        self.node = rclpy.create_node('doc_swarm_launcher')
+        self.status = None
+        self.clock = 0.0
+        self.score = None
+        self.final = None
+
+        def on_status(msg):
+            try:
+                self.status = decode_report(msg)
+            except DecodeError:
+                pass
+
+        def on_clock(msg):
+            self.clock = decode_clock(msg)
+
+        def on_score(msg):
+            try:
+                report = decode_report(msg)
+            except DecodeError:
+                return
+            self.score = report
+            if report.message == 'final':
+                self.final = report
+
+        self.node.create_subscription(topics.PLANNER_STATUS.msg_type, topics.PLANNER_STATUS.name, on_status,
+                                      topics.PLANNER_STATUS.qos)
+        self.node.create_subscription(topics.CLOCK.msg_type, topics.CLOCK.name, on_clock, topics.CLOCK.qos)
+        self.node.create_subscription(topics.SCORE.msg_type, topics.SCORE.name, on_score, topics.SCORE.qos)
+
+    def spin(self, seconds: float = 0.1) -> None:
+        self._rclpy.spin_once(self.node, timeout_sec=seconds)
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        self._rclpy.try_shutdown()
+
+
+class Launcher:
+    def __init__(self, args, raw: dict, scenario):
+        self.args = args
+        self.scenario = scenario
+        self.out = Path(args.out).resolve()
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.scenario_file = self.out / 'scenario.yaml'
+        self.scenario_file.write_text(yaml.safe_dump(raw, sort_keys=False))
+        domain = args.domain_id if args.domain_id is not None else procs.default_domain_id()
+        self.env = procs.isolated_ros_env(domain, self.out / 'logs', own_home=False)
+        os.environ.update({k: self.env[k] for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_LOG_DIR')})
+        self.logs = self.out / 'logs'
+        self.procs: list = []
+        self.core: dict = {}
+        self.lost_agents: list = []
+        self.watcher = None
+        self.recorder = None
+
+    def start(self, name: str, command: list) -> procs.ManagedProcess:
+        proc = procs.start_process(name, command, self.env, self.logs)
+        self.procs.append(proc)
+        return proc
+
+    def check_processes(self) -> None:
+        for name, proc in self.core.items():
+            if proc.poll() is not None:
+                raise RunFailed(f'{name} exited with code {proc.poll()}; last log lines:\n{proc.log_tail()}')
+        for proc in self.procs:
+            if proc.name not in self.core and proc.poll() is not None and proc.name not in self.lost_agents:
+                self.lost_agents.append(proc.name)
+                print(f'warning: {proc.name} exited with code {proc.poll()}; the run goes on without it',
+                      file=sys.stderr)
+
+    def wait(self, predicate, timeout: float, what: str) -> None:
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            self.check_processes()
+            if time.monotonic() > deadline:
+                raise RunFailed(f'timed out after {timeout:g} s waiting for {what}')
+            self.watcher.spin(0.1)
+
+    def run(self) -> dict:
+        s, args = self.scenario, self.args
+        method = s.planner.method
+        self.watcher = Watcher()
+        if args.record:
+            from .recorder import McapRecorder
+            self.recorder = McapRecorder(self.watcher.node, self.out / 'run.mcap', include_gossip=args.record_gossip)
+        p = lambda name, value: ['-p', f'{name}:={value}']  # noqa: E731
+        if s.policy == 'doc':
+            self.core['planner'] = self.start('planner', procs.ros2_run_command('doc_planner', 'planner', ros_args=[
+                *p('scenario', self.scenario_file), *p('method', method), *p('save_dir', self.out)]))
+            print(f'planning ({method}) ...', flush=True)
+
+            def planned():
+                st = self.watcher.status
+                if st is not None and st.level == 'error':
+                    raise RunFailed(f'planner: {st.message}')
+                return st is not None and st.message == 'done'
+            self.wait(planned, args.plan_timeout, 'the plan')
+            st = self.watcher.status.values
+            print(f'plan ready: J = {st.get("J", float("nan")):.6g}, {int(st.get("iterations", 0))} iterations',
+                  flush=True)
+        self.core['monitor'] = self.start('monitor', procs.ros2_run_command('doc_planner', 'monitor', ros_args=[
+            *p('scenario', self.scenario_file), *p('method', method if s.policy == 'doc' else 'none'),
+            *p('out_dir', self.out), *p('expected_agents', s.agents.count)]))
+        self.core['sim_clock'] = self.start('sim_clock', procs.ros2_run_command('doc_agents', 'sim_clock', ros_args=[
+            *p('scenario', self.scenario_file), *p('expected_agents', s.agents.count)]))
+        for name, command in agent_commands(self.scenario_file, s.agents.count, args.agents_per_process, method):
+            self.start(name, command)
+        print(f'started {s.agents.count} agents in {len(self.procs) - len(self.core)} processes; '
+              f'waiting for them to report ...', flush=True)
+        self.wait(lambda: self.watcher.clock > 0, args.start_timeout, 'every agent to report (first tick)')
+        started = time.monotonic()
+        self._progress(lambda: self.watcher.final is not None, s.time.horizon, args.run_timeout)
+        report = json.loads((self.out / 'report.json').read_text())
+        report['launcher_wall_time_s'] = time.monotonic() - started
+        report['agent_processes_lost'] = self.lost_agents
+        (self.out / 'report.json').write_text(json.dumps(report, indent=2, sort_keys=True) + '\n')
+        return report
+
+    def _progress(self, done, horizon: float, timeout: float) -> None:
+        bar = None
+        if sys.stderr.isatty():
+            from tqdm import tqdm
+            bar = tqdm(total=horizon, unit='sim s', desc='sim', bar_format='{l_bar}{bar}| {n:.0f}/{total:.0f} s {postfix}')
+
+        def tick():
+            if bar is not None:
+                bar.update(self.watcher.clock - bar.n)
+                if self.watcher.score is not None:
+                    v = self.watcher.score.values
+                    bar.set_postfix_str(f'KL {v.get("kl_goal", float("nan")):.3g}  '
+                                        f'cov {v.get("coverage", float("nan")):.3g}  '
+                                        f'agents {int(v.get("agents_heard", 0))}')
+            return done()
+        try:
+            self.wait(tick, timeout, 'the end of the horizon')
+        finally:
+            if bar is not None:
+                bar.close()
+
+    def stop(self) -> None:
+        procs.stop_processes(self.procs)
+        if self.recorder is not None:
+            self.recorder.close()
+        if self.watcher is not None:
+            self.watcher.close()
+
+
+def print_score_table(report: dict) -> None:
+    rows = [('scenario', report.get('scenario')), ('policy', report.get('policy')), ('agents', report.get('agents')),
+            ('KL(p_hat||g) initial', report.get('kl_goal_initial')), ('KL(p_hat||g) final', report.get('kl_goal_final')),
+            ('KL(p_hat||p*) mean', report.get('kl_plan_mean')), ('cost J', report.get('cost_J')),
+            ('coverage P_s mean', report.get('coverage_mean')),
+            ('track detections', f'{report.get("track_detections")} / {report.get("track_targets")}'),
+            ('obstacle violations', report.get('obstacle_violations')), ('agents lost', report.get('agents_lost')),
+            ('sim time s', report.get('sim_time_s')), ('wall time s', report.get('wall_time_s'))]
+    width = max(len(k) for k, _ in rows)
+    for key, value in rows:
+        text = f'{value:.4g}' if isinstance(value, float) else str(value)
+        print(f'  {key:<{width}}  {text}')
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def cmd_run(args) -> int:
+    raw, scenario = resolved_scenario(args)        # ScenarioError → exit 2 before anything starts
+    launcher = Launcher(args, raw, scenario)
+    if args.agents_per_process < 1:
+        print('doc-swarm run: --agents-per-process must be at least 1', file=sys.stderr)
+        return 2
+    previous = signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        report = launcher.run()
+    except RunFailed as exc:
+        print(f'doc-swarm run: {exc}', file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print('doc-swarm run: interrupted, stopping every node', file=sys.stderr)
+        return 130
+    finally:
+        launcher.stop()
+        signal.signal(signal.SIGTERM, previous)
+    from .report_plots import render_run_plots
+    pngs = render_run_plots(launcher.out)
+    print(f'{scenario.name}: run complete, report {launcher.out / "report.json"}')
+    print_score_table(report)
+    for png in pngs:
+        print(f'  plot {png}')
+    return 0
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser('run', help='run a scenario with real nodes (planner, monitor, sim_clock, agents)')
+    p.add_argument('scenario')
+    p.add_argument('--agents', type=int, help='override agents.count')
+    p.add_argument('--policy', choices=('doc', 'sgd', 'uniform', 'grid', 'random', 'assignment'))
+    p.add_argument('--method', choices=('indirect', 'direct'))
+    p.add_argument('--seed', type=int)
+    p.add_argument('--agents-per-process', type=int, default=1,
+                   help='agent nodes hosted per process (one executor); >1 for large swarms')
+    p.add_argument('--out', default='runs/latest', help='output directory (report.json, PNGs, logs/)')
+    p.add_argument('--record', action='store_true', help='record the run to DIR/run.mcap (Foxglove, ros2 bag)')
+    p.add_argument('--record-gossip', action='store_true', help='include gossip traffic in the recording')
+    p.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID to use (default: an isolated one)')
+    p.add_argument('--plan-timeout', type=float, default=1800.0, help='wall s to wait for the plan')
+    p.add_argument('--start-timeout', type=float, default=300.0, help='wall s to wait for all agents')
+    p.add_argument('--run-timeout', type=float, default=7200.0, help='wall s for the whole horizon')
+    p.set_defaults(func=cmd_run)
