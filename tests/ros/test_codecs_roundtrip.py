@@ -47,7 +47,7 @@ def test_kernel_message_roundtrip(ros_node):
     msg = codecs.KernelMessage(kind=codecs.KIND_PUSH, sender_id=7, dest_id=0, sender_xy=(100.0, 50.0),
                                stamp=10.0, rows=rows, digest=(2, 2 ** 53 - 1))
     wire = _through_ros(ros_node, topics.GOSSIP_CELL, codecs.encode_kernel_message(msg),
-                        topics.GOSSIP_CELL.resolve(cx=1, cy=2))
+                        topics.gossip_cell_topic(-1, 2))
     got = codecs.decode_kernel_message(wire)
     assert (got.kind, got.sender_id, got.dest_id, got.sender_xy, got.stamp) == (1, 7, 0, (100.0, 50.0), 10.0)
     assert got.digest == (2, 2 ** 53 - 1)

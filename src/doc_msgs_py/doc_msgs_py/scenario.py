@@ -122,10 +122,12 @@ class ObjectiveSpec:
 class ControlSpec:
     w_a: float               # attraction weight of (5.5)
     w_r: float               # repulsion weight of (5.5)
-    eta: float               # η of (5.3)
-    rho0: float              # m, ρ0 of (5.3)
+    eta: float | None        # η of (5.3); None: scaled to the plan (doc_agents.control defaults)
+    rho0: float | None       # m, ρ0 of (5.3); None: 2 × kde_bandwidth
     sgd_w_a: float
     sgd_w_b: float
+    attraction: str          # 'pointwise' = (5.1) as printed; 'functional' = gradient of ∫½(℘̂ − ℘*)²
+    support_pull: float      # weight of the pull back toward ℘*'s support (0 = off, the paper)
 
 
 @dataclass(frozen=True)
@@ -192,6 +194,10 @@ def _positive(value, key: str) -> float:
     if v <= 0:
         raise ScenarioError(key, f'must be positive, got {value!r}')
     return v
+
+
+def _optional_positive(value, key: str):
+    return None if value is None else _positive(value, key)
 
 
 def _non_negative(value, key: str) -> float:
@@ -359,10 +365,13 @@ def parse_scenario(data, source: str = '') -> Scenario:
     control = ControlSpec(
         w_a=_non_negative(_get(ctl, 'w_a', 'control', 1.0), 'control.w_a'),
         w_r=_non_negative(_get(ctl, 'w_r', 'control', 1.0), 'control.w_r'),
-        eta=_positive(_get(ctl, 'eta', 'control', 1.0), 'control.eta'),
-        rho0=_positive(_get(ctl, 'rho0', 'control', 0.5), 'control.rho0') * L,
+        eta=_optional_positive(ctl.get('eta'), 'control.eta'),
+        rho0=None if ctl.get('rho0') is None else _positive(ctl['rho0'], 'control.rho0') * L,
         sgd_w_a=_non_negative(_get(ctl, 'sgd_w_a', 'control', 1.0), 'control.sgd_w_a'),
         sgd_w_b=_non_negative(_get(ctl, 'sgd_w_b', 'control', 2.5), 'control.sgd_w_b'),
+        attraction=_choice(_get(ctl, 'attraction', 'control', 'pointwise'), 'control.attraction',
+                           ('pointwise', 'functional')),
+        support_pull=_non_negative(_get(ctl, 'support_pull', 'control', 0.0), 'control.support_pull'),
     )
     pl = data.get('planner') or {}
     planner = PlannerSpec(

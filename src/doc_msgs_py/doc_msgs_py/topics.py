@@ -63,7 +63,8 @@ AGENT_STATE = TopicSpec('/robot_{robot_id}/state', Odometry, RELIABLE_STREAM, 'a
 GOSSIP_CELL = TopicSpec('/doc/gossip/cell_{cx}_{cy}', Float64MultiArray, GOSSIP, 'agent',
                         'agents in the 3×3 neighbouring cells',
                         'kernel rows ⟨id, stamp, x, y, θ, v⟩ (beacon, push, reply); neighbourhood topic '
-                        'of cell side = comm radius, so deliveries scale with neighbours, not N²')
+                        'of cell side = comm radius (index −k written mk), so deliveries scale with '
+                        'neighbours, not N²')
 SCORE = TopicSpec('/doc/score', DiagnosticArray, RELIABLE_STREAM, 'monitor', 'launcher, anyone',
                   'per-tick scores: KL to goal and plan, L(t), running J, coverage, violations, '
                   'agents heard/lost, message counters')
@@ -71,6 +72,13 @@ SCORE = TopicSpec('/doc/score', DiagnosticArray, RELIABLE_STREAM, 'monitor', 'la
 AGENT_STATS = TopicSpec('/doc/agent_stats', DiagnosticArray, GOSSIP, 'agent', 'monitor',
                         'per-robot message counters (gossip sent/received/accepted/dropped by reason, '
                         'malformed), every few ticks and at shutdown; status name robot_<i>')
+
+def gossip_cell_topic(cx: int, cy: int) -> str:
+    """Name of the neighbourhood topic of cell (cx, cy); topic names can't hold '-', so −3 is 'm3'."""
+    def index(v: int) -> str:
+        return f'm{-v}' if v < 0 else str(v)
+    return GOSSIP_CELL.resolve(cx=index(int(cx)), cy=index(int(cy)))
+
 
 ALL_TOPICS = (PLAN, PLAN_CURRENT, PLANNER_STATUS, CLOCK, AGENT_STATE, GOSSIP_CELL, AGENT_STATS, SCORE)
 

@@ -95,7 +95,8 @@ def solve_problem(scenario: Scenario, problem: DOCProblem, method: str, callback
         from .direct import solve_direct
         formation = scenario.objective.formation_edge
         return solve_direct(problem, components=pl.components, max_iter=pl.max_iter, tol=pl.tol,
-                            callback=callback, formation=None if formation is None else formation / scenario.units.length)
+                            callback=callback, formation=None if formation is None else formation / scenario.units.length,
+                            formation_weight=scenario.objective.weights['formation'] or 1.0)
     raise ValueError(f"method must be 'indirect' or 'direct', got {method!r}")
 
 

@@ -1,0 +1,180 @@
+"""Agent node: one robot — its simulated dynamics, gossip KDE and controller (namespace /robot_<i>).
+
+Parameters
+----------
+robot_id : int         this robot's id (row of the seeded initial poses; the id in its kernels)
+scenario : str         scenario file or shipped name (dynamics, radio, control, seed)
+policy : str           'doc' | 'sgd' | 'assignment' | 'uniform' | 'grid' | 'random' | '' (scenario's)
+gossip_variant : str   'push_pull' (the paper's protocol) | 'overhear' | 'exchange_only'
+stats_period : int     ticks between /doc/agent_stats reports
+
+Per /clock tick t: integrate from the previous tick to t in control_dt steps (steering down the
+potential of the policy), gossip (beacon + push on the neighbourhood topic of its cell), publish its
+state stamped t. Gossip arrives on the 3×3 cell topics around it; the simulated radio drops what
+was sent out of range. Malformed messages are counted and dropped; the node keeps running.
+"""
+from __future__ import annotations
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+
+from doc_msgs_py import topics
+from doc_msgs_py.codecs import (AgentState, DecodeError, KernelMessage, KeyValueReport, decode_clock,
+                                decode_kernel_message, decode_plan, encode_agent_state,
+                                encode_kernel_message, encode_report)
+
+from .dynamics import wrap_angle
+from .gossip import GossipMessage, neighbourhood_cell
+from .swarm_setup import SwarmSetup, swarm_setup
+
+_SETUPS: dict = {}
+
+
+def shared_setup(scenario_name: str, policy: str, variant: str) -> SwarmSetup:
+    """One SwarmSetup per process and (scenario, policy, variant): a host's agents share it."""
+    key = (scenario_name, policy, variant)
+    if key not in _SETUPS:
+        from doc_planner.scenario_files import load_named_scenario
+        _SETUPS[key] = swarm_setup(load_named_scenario(scenario_name), policy or None, variant)
+    return _SETUPS[key]
+
+
+class AgentNode(Node):
+    def __init__(self, robot_id: int | None = None, **node_kwargs):
+        name_space = {} if robot_id is None else {'namespace': f'/robot_{robot_id}'}
+        super().__init__('agent', **name_space, **node_kwargs)
+        d = lambda text: ParameterDescriptor(description=text)  # noqa: E731
+        self.declare_parameter('robot_id', -1 if robot_id is None else robot_id, d('this robot id (>= 0)'))
+        self.declare_parameter('scenario', '', d('scenario file or shipped name'))
+        self.declare_parameter('policy', '', d("policy ('' : the scenario's)"))
+        self.declare_parameter('gossip_variant', 'push_pull', d('push_pull | overhear | exchange_only'))
+        self.declare_parameter('stats_period', 10, d('ticks between /doc/agent_stats reports'))
+        self.robot_id = self.get_parameter('robot_id').value if robot_id is None else robot_id
+        if self.robot_id < 0:
+            raise ValueError("parameter 'robot_id' (>= 0) is required")
+        self.setup = shared_setup(self.get_parameter('scenario').value, self.get_parameter('policy').value,
+                                  self.get_parameter('gossip_variant').value)
+        self.core = self.setup.make_core(self.robot_id)
+        self.t = 0.0
+        self._turn_rate = 0.0      # rad/s, mean over the last tick
+        self.ticks = 0
+        self.malformed = {'gossip': 0, 'plan': 0, 'clock': 0}
+        cell = self.setup.scenario.agents.comm_radius
+        self._cell_size = cell
+        self._cell = None
+        self._gossip_pub = None
+        self._gossip_subs: dict = {}
+        self._state_pub = self.create_publisher(topics.AGENT_STATE.msg_type,
+                                                topics.AGENT_STATE.resolve(robot_id=self.robot_id),
+                                                topics.AGENT_STATE.qos)
+        self._stats_pub = self.create_publisher(topics.AGENT_STATS.msg_type, topics.AGENT_STATS.name,
+                                                topics.AGENT_STATS.qos)
+        self.create_subscription(topics.PLAN.msg_type, topics.PLAN.name, self._on_plan, topics.PLAN.qos)
+        self.create_subscription(topics.CLOCK.msg_type, topics.CLOCK.name, self._on_clock, topics.CLOCK.qos)
+        self._update_cells()
+        self._publish_state()
+
+    # ---------------------------------------------------------------- topics of the neighbourhood
+    def _position_si(self) -> np.ndarray:
+        return self.core.pose[:2] * self.setup.L
+
+    def _update_cells(self) -> None:
+        cell = neighbourhood_cell(self._position_si(), self._cell_size)
+        if cell == self._cell:
+            return
+        self._cell = cell
+        if self._gossip_pub is not None:
+            self.destroy_publisher(self._gossip_pub)
+        self._gossip_pub = self.create_publisher(topics.GOSSIP_CELL.msg_type,
+                                                 topics.gossip_cell_topic(*cell),
+                                                 topics.GOSSIP_CELL.qos)
+        wanted = {(cell[0] + a, cell[1] + b) for a in (-1, 0, 1) for b in (-1, 0, 1)}
+        for old in set(self._gossip_subs) - wanted:
+            self.destroy_subscription(self._gossip_subs.pop(old))
+        for new in wanted - set(self._gossip_subs):
+            self._gossip_subs[new] = self.create_subscription(
+                topics.GOSSIP_CELL.msg_type, topics.gossip_cell_topic(*new),
+                self._on_gossip, topics.GOSSIP_CELL.qos)
+
+    def _send(self, messages) -> None:
+        for m in messages:
+            wire = KernelMessage(kind=m.kind, sender_id=m.sender_id, dest_id=m.dest_id,
+                                 sender_xy=(m.sender_xy[0] * self.setup.L, m.sender_xy[1] * self.setup.L),
+                                 stamp=m.stamp * self.setup.T, rows=self.setup.rows_to_wire(m.rows),
+                                 digest=m.digest)
+            self._gossip_pub.publish(encode_kernel_message(wire))
+
+    # ---------------------------------------------------------------- callbacks
+    def _on_gossip(self, msg) -> None:
+        try:
+            k = decode_kernel_message(msg)
+        except DecodeError as exc:
+            self.malformed['gossip'] += 1
+            self.get_logger().warn(f'rejected gossip message: {exc}', throttle_duration_sec=5.0)
+            return
+        L, T = self.setup.L, self.setup.T
+        message = GossipMessage(k.kind, k.sender_id, k.dest_id, (k.sender_xy[0] / L, k.sender_xy[1] / L),
+                                k.stamp / T, self.setup.rows_to_core(k.rows), k.digest)
+        self._send(self.core.receive(message, self.t / T))
+
+    def _on_plan(self, msg) -> None:
+        try:
+            plan = decode_plan(msg)
+        except DecodeError as exc:
+            self.malformed['plan'] += 1
+            self.get_logger().error(f'rejected plan: {exc}')
+            return
+        if self.core.set_plan(self.setup.plan_field(plan)):
+            self.get_logger().info(f'following plan v{plan.version}')
+
+    def _on_clock(self, msg) -> None:
+        t = decode_clock(msg)
+        if t > self.t:
+            T = self.setup.T
+            heading = self.core.pose[2]
+            self.core.step(self.t / T, (t - self.t) / T)
+            self._turn_rate = float(wrap_angle(self.core.pose[2] - heading)) / (t - self.t)
+            self.t = t
+            self.ticks += 1
+            self._update_cells()
+            self._send(self.core.outgoing(t / T))
+            if self.ticks % self.get_parameter('stats_period').value == 0:
+                self.publish_stats()
+        self._publish_state()     # a repeated time (the start announcement) is answered too
+
+    def _publish_state(self) -> None:
+        x, y, theta = self.core.pose
+        speed = float(np.hypot(*self.core.velocity)) * self.setup.L / self.setup.T
+        omega = self._turn_rate
+        self._state_pub.publish(encode_agent_state(AgentState(self.t, float(x) * self.setup.L,
+                                                              float(y) * self.setup.L, float(theta), speed, omega),
+                                                   child_frame=f'robot_{self.robot_id}/base_link'))
+
+    def publish_stats(self) -> None:
+        values = {k: float(v) for k, v in self.core.counters.items()}
+        values.update({f'malformed_{k}': float(v) for k, v in self.malformed.items()})
+        values['kernels_known'] = float(self.core.kernel_rows().shape[0])
+        values['ticks'] = float(self.ticks)
+        self._stats_pub.publish(encode_report(KeyValueReport(f'robot_{self.robot_id}', values), stamp=self.t))
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = AgentNode()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        try:
+            node.publish_stats()
+        except Exception:  # the context may already be shut down
+            pass
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

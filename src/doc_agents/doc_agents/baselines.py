@@ -1,0 +1,208 @@
+"""Baseline policies and deployments (DESIGN §5, dissertation 7.2.3 and 8.3), decentralised by seed.
+
+Every random draw comes from :func:`seeded_rng` (scenario seed + a purpose string), so every agent
+computes the same initial poses, goal samples and assignments as everyone else without a server:
+agent i takes row i of the arrays returned here.
+
+* ``sgd`` — goal states sampled from g; each agent heads for the closest goal not already taken,
+  resolved greedily in global order of increasing distance (the closest start–goal pair claims
+  first), then steers down U = w_a‖s − q‖ + w_b·U_rep with (7.5) (:mod:`doc_agents.control`).
+* ``assignment`` — the same goal samples, optimal assignment (Hungarian, minimum total *squared*
+  distance: the CAPT choice, whose straight-line paths do not cross), same steering.
+* ``uniform``, ``grid``, ``random`` — static deployments: positions sampled (finite-mixture
+  sampling, rejecting points outside W or closer than ``clearance`` r to an obstacle). By default the
+  sensors are **placed** there and stay (the paper's deployments are static sensor positions);
+  ``static_mode='drive'`` instead starts them from the initial distribution and drives them to the
+  deployment points (Hungarian assignment), like ``assignment``.
+
+Bounds are (x_min, x_max, y_min, y_max); units are the caller's.
+"""
+from __future__ import annotations
+
+import zlib
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+from scipy.spatial.distance import cdist
+
+from doc_planner.gmm import GMM, as_gmm, sample_gmm
+from doc_planner.obstacles import obstacle_distance
+
+POLICIES = ('doc', 'sgd', 'assignment', 'uniform', 'grid', 'random')
+STATIC_POLICIES = ('uniform', 'grid', 'random')
+
+
+def seeded_rng(seed: int, purpose: str) -> np.random.Generator:
+    """Generator for one purpose ('initial', 'goals', 'deployment', 'agent/3', ...) of a scenario seed."""
+    return np.random.default_rng([int(seed), zlib.crc32(purpose.encode())])
+
+
+def acceptable(points, bounds, obstacles=(), clearance: float = 0.0) -> np.ndarray:
+    """(N,) True for points inside W and farther than ``clearance`` from every obstacle (outside them)."""
+    p = np.atleast_2d(points)
+    ok = (p[:, 0] >= bounds[0]) & (p[:, 0] <= bounds[1]) & (p[:, 1] >= bounds[2]) & (p[:, 1] <= bounds[3])
+    if obstacles is not None and len(obstacles):
+        rho, _ = obstacle_distance(p, obstacles)
+        ok &= rho > clearance
+    return ok
+
+
+def _rejection_sample(draw, n: int, bounds, obstacles, clearance, max_rounds: int = 200) -> np.ndarray:
+    """n accepted points from ``draw(k) -> (k, 2)``, drawing in vectorised batches."""
+    out, have = np.empty((n, 2)), 0
+    for _ in range(max_rounds):
+        if have == n:
+            return out
+        batch = draw(max(2 * (n - have), 16))
+        good = batch[acceptable(batch, bounds, obstacles, clearance)][: n - have]
+        out[have:have + good.shape[0]] = good
+        have += good.shape[0]
+    if have < n:
+        raise RuntimeError(f'rejection sampling accepted only {have} of {n} points: the distribution '
+                           'has almost no mass in the free workspace')
+    return out
+
+
+def sample_gmm_in(gmm, n: int, rng, bounds, obstacles=(), clearance: float = 0.0) -> np.ndarray:
+    """Finite-mixture sampling [56] (:func:`doc_planner.gmm.sample_gmm`) with the rejection above."""
+    return _rejection_sample(lambda k: sample_gmm(gmm, k, rng), n, bounds, obstacles, clearance)
+
+
+def sample_uniform(n: int, rng, bounds, obstacles=(), clearance: float = 0.0) -> np.ndarray:
+    """Uniform over W, rejecting points within ``clearance`` of obstacles."""
+    lo, hi = np.array([bounds[0], bounds[2]]), np.array([bounds[1], bounds[3]])
+    return _rejection_sample(lambda k: rng.uniform(lo, hi, size=(k, 2)), n, bounds, obstacles, clearance)
+
+
+def sample_density_grid(x, y, density, n: int, rng, bounds, obstacles=(), clearance: float = 0.0):
+    """Samples of a gridded density (ny, nx) on cell centres x, y: cell ∝ density, uniform in the cell."""
+    x, y, dens = np.asarray(x, float), np.asarray(y, float), np.clip(np.asarray(density, float), 0, None)
+    dx, dy = x[1] - x[0], y[1] - y[0]
+    p = dens.ravel() / dens.sum()
+
+    def draw(k):
+        iy, ix = np.unravel_index(rng.choice(p.size, size=k, p=p), dens.shape)
+        return np.column_stack([x[ix] + dx * (rng.random(k) - 0.5), y[iy] + dy * (rng.random(k) - 0.5)])
+
+    return _rejection_sample(draw, n, bounds, obstacles, clearance)
+
+
+def _lattice_sigma(bounds, z: int):
+    cols = int(np.ceil(np.sqrt(z)))
+    rows = int(np.ceil(z / cols))
+    spacing = np.array([(bounds[1] - bounds[0]) / cols, (bounds[3] - bounds[2]) / rows])
+    return cols, rows, spacing, spacing / 4.0
+
+
+def grid_mixture(bounds, z: int = 16, obstacles=(), clearance: float = 0.0) -> GMM:
+    """Grid deployment density: z components on a lattice (4 × 4 for z = 16), equal weights.
+
+    Means at the centres of a cols × rows partition of W (cols = ⌈√z⌉), σ = spacing/4 per axis
+    (neighbouring blobs meet at 2σ). With obstacles, components whose mean lies closer than
+    clearance + max σ to an obstacle are removed (the paper's "components overlapping the obstacles").
+    """
+    cols, rows, spacing, sigma = _lattice_sigma(bounds, z)
+    gx = bounds[0] + (np.arange(cols) + 0.5) * spacing[0]
+    gy = bounds[2] + (np.arange(rows) + 0.5) * spacing[1]
+    means = np.stack(np.meshgrid(gx, gy), axis=-1).reshape(-1, 2)[:z]
+    if obstacles is not None and len(obstacles):
+        rho, _ = obstacle_distance(means, obstacles)
+        means = means[rho > clearance + sigma.max()]
+    covs = np.broadcast_to(np.diag(sigma ** 2), (means.shape[0], 2, 2))
+    return GMM(np.full(means.shape[0], 1.0 / means.shape[0]), means, covs)
+
+
+def random_mixture(bounds, z: int, rng, obstacles=(), clearance: float = 0.0) -> GMM:
+    """Random deployment density: z equally weighted components, means uniform over W at least
+    ``clearance`` from obstacles, σ as for a z-component grid (spacing/4)."""
+    _, _, _, sigma = _lattice_sigma(bounds, z)
+    means = sample_uniform(z, rng, bounds, obstacles, clearance)
+    return GMM(np.full(z, 1.0 / z), means, np.broadcast_to(np.diag(sigma ** 2), (z, 2, 2)).copy())
+
+
+def greedy_goal_assignment(starts, goals) -> np.ndarray:
+    """Goal index per start: each takes the closest goal not already taken, the globally closest
+    start–goal pair first (the SGD rule of 8.3). Needs len(goals) ≥ len(starts). One-off setup."""
+    d = cdist(np.asarray(starts, float), np.asarray(goals, float))
+    n, m = d.shape
+    if m < n:
+        raise ValueError(f'{n} agents need at least as many goals, got {m}')
+    choice, taken, left = np.full(n, -1), np.zeros(m, bool), n
+    for flat in np.argsort(d, axis=None, kind='stable'):
+        i, j = divmod(int(flat), m)
+        if choice[i] < 0 and not taken[j]:
+            choice[i], taken[j], left = j, True, left - 1
+            if left == 0:
+                break
+    return choice
+
+
+def optimal_goal_assignment(starts, goals) -> np.ndarray:
+    """Goal index per start minimising the total squared distance (Hungarian; CAPT)."""
+    cost = cdist(np.asarray(starts, float), np.asarray(goals, float), 'sqeuclidean')
+    rows, cols = linear_sum_assignment(cost)
+    choice = np.full(cost.shape[0], -1)
+    choice[rows] = cols
+    return choice
+
+
+def initial_poses(n: int, initial, seed: int, bounds, obstacles=(), clearance: float = 0.0):
+    """(n, 3) initial poses [x, y, θ]: positions sampled from ℘₀, headings uniform in (−π, π]."""
+    rng = seeded_rng(seed, 'initial')
+    xy = sample_gmm_in(as_gmm(initial), n, rng, bounds, obstacles, clearance)
+    theta = np.pi - rng.uniform(0.0, 2.0 * np.pi, n)
+    return np.column_stack([xy, theta])
+
+
+def sample_goal_states(goal, n: int, rng, bounds, obstacles=(), clearance: float = 0.0) -> np.ndarray:
+    """n goal states from ``goal``: a GMM (anything :func:`doc_planner.gmm.as_gmm` takes), a gridded density ``(x, y, density)``, or given
+    points (M, 2) (returned as they are)."""
+    if isinstance(goal, GMM) or hasattr(goal, 'weights'):
+        return sample_gmm_in(as_gmm(goal), n, rng, bounds, obstacles, clearance)
+    if isinstance(goal, tuple) and len(goal) == 3:
+        return sample_density_grid(*goal, n, rng, bounds, obstacles, clearance)
+    return np.asarray(goal, dtype=float).reshape(-1, 2)
+
+
+@dataclass(frozen=True)
+class BaselinePlan:
+    """What each agent needs: row i of ``initial_poses`` (N, 3) and of ``goals`` (N, 2) (None for
+    ``doc`` and placed static deployments); ``moving`` False for sensors placed and kept still."""
+    policy: str
+    initial_poses: np.ndarray
+    goals: np.ndarray | None
+    moving: bool
+
+
+def baseline_plan(policy: str, n: int, seed: int, bounds, initial, goal=None, obstacles=(),
+                  clearance: float = 0.0, z: int | None = None, static_mode: str = 'placed') -> BaselinePlan:
+    """Initial poses and goals for ``policy`` (one of :data:`POLICIES`), identical on every agent.
+
+    ``goal``: goal description for ``sgd``/``assignment`` (see :func:`sample_goal_states`).
+    ``z``: components of the grid (default 16) or random (default 16) deployment.
+    """
+    if policy not in POLICIES:
+        raise ValueError(f'policy must be one of {POLICIES}, got {policy!r}')
+    poses = initial_poses(n, initial, seed, bounds, obstacles, clearance)
+    if policy == 'doc':
+        return BaselinePlan(policy, poses, None, True)
+    if policy in ('sgd', 'assignment'):
+        if goal is None:
+            raise ValueError(f'policy {policy!r} needs a goal distribution or goal points')
+        goals = sample_goal_states(goal, n, seeded_rng(seed, 'goals'), bounds, obstacles, clearance)
+        assign = greedy_goal_assignment if policy == 'sgd' else optimal_goal_assignment
+        return BaselinePlan(policy, poses, goals[assign(poses[:, :2], goals)], True)
+    rng = seeded_rng(seed, 'deployment')
+    if policy == 'uniform':
+        points = sample_uniform(n, rng, bounds, obstacles, clearance)
+    else:
+        zc = 16 if z is None else int(z)
+        mix = grid_mixture(bounds, zc, obstacles, clearance) if policy == 'grid' else \
+            random_mixture(bounds, zc, rng, obstacles, clearance)
+        points = sample_gmm_in(mix, n, rng, bounds, obstacles, clearance)
+    if static_mode == 'placed':
+        return BaselinePlan(policy, np.column_stack([points, poses[:, 2]]), None, False)
+    if static_mode != 'drive':
+        raise ValueError(f"static_mode must be 'placed' or 'drive', got {static_mode!r}")
+    return BaselinePlan(policy, poses, points[optimal_goal_assignment(poses[:, :2], points)], True)

@@ -1,0 +1,238 @@
+"""Kernel set S_i of one agent (dissertation 5.1.1), stored as a numpy array of rows.
+
+A row is ``⟨id, stamp, x, y, θ, v⟩`` (float64, shape (6,)); ``id`` is an integer agent id stored as
+float64 (exact up to 2**53), ``stamp`` the time the position was measured, ``θ``/``v`` the direction
+and magnitude of the agent's inertial velocity at that time (heading and speed for a unicycle without
+currents), used to predict the kernel forward (5.1). With H = c·I and w = 1/N_i for every kernel
+(5.1.1), the bandwidth and weight need not travel: a row is all an agent needs to rebuild a kernel.
+
+Merge rule: per id the newest stamp wins. Equal stamps with different contents (only possible from a
+faulty or hostile sender) are resolved by the lexicographic maximum of (x, y, θ, v), so the result
+never depends on the order rows arrive in: merging is idempotent, commutative and associative, hence
+tolerant of duplicates, reordering and loss (a lost message only delays knowledge; a later message
+carrying a newer row supersedes it).
+
+Ageing: entries whose stamp is older than ``max_age`` are **dropped**, not down-weighted. The paper's
+estimator (5.10) has equal weights 1/N_i; a down-weighted stale kernel would break that and still put
+mass where the agent no longer is, and a dead agent must disappear from N_i so the estimate stays a
+density of the live swarm. The own entry is never aged out and never overwritten by foreign rows.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+ROW_WIDTH = 6
+ID, STAMP, X, Y, THETA, SPEED = range(ROW_WIDTH)
+ROW_BYTES = 8 * ROW_WIDTH
+MAX_ID = 2 ** 31 - 1
+_HASH_MASK = np.uint64(2 ** 53 - 1)     # digest hash fits a float64 exactly (it travels in a header)
+
+
+def empty_rows() -> np.ndarray:
+    """A (0, 6) float64 array."""
+    return np.empty((0, ROW_WIDTH), dtype=float)
+
+
+def as_rows(rows) -> np.ndarray:
+    """``rows`` as a 2-D float64 (n, 6) array; raises ValueError on any other shape."""
+    arr = np.asarray(rows, dtype=float)
+    if arr.ndim == 1 and arr.size == ROW_WIDTH:
+        arr = arr[None, :]
+    if arr.size == 0:
+        return empty_rows()
+    if arr.ndim != 2 or arr.shape[1] != ROW_WIDTH:
+        raise ValueError(f'kernel rows must have shape (n, {ROW_WIDTH}), got {arr.shape}')
+    return arr
+
+
+def valid_row_mask(rows: np.ndarray) -> np.ndarray:
+    """(n,) True for rows that are finite, have an integer id in [0, MAX_ID] and a speed ≥ 0."""
+    ids = rows[:, ID]
+    return (np.isfinite(rows).all(axis=1) & (ids >= 0) & (ids <= MAX_ID)
+            & (ids == np.floor(ids)) & (rows[:, SPEED] >= 0))
+
+
+def newest_per_id(rows: np.ndarray) -> np.ndarray:
+    """One row per id, the newest stamp (ties: lexicographic max of x, y, θ, v); sorted by id."""
+    if rows.shape[0] <= 1:
+        return rows.copy()
+    order = np.lexsort((rows[:, SPEED], rows[:, THETA], rows[:, Y], rows[:, X], rows[:, STAMP], rows[:, ID]))
+    ordered = rows[order]
+    last_of_id = np.r_[ordered[1:, ID] != ordered[:-1, ID], True]
+    return ordered[last_of_id]
+
+
+def merge_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The merge of two row sets: newest per id over their union, sorted by id."""
+    return newest_per_id(np.concatenate([as_rows(a), as_rows(b)]))
+
+
+def rows_newer_than(mine: np.ndarray, theirs: np.ndarray) -> np.ndarray:
+    """Rows of ``mine`` (sorted, unique ids) whose id is absent from ``theirs`` or whose stamp is newer.
+
+    This is what a push-pull partner replies with: exactly what the sender lacks.
+    """
+    theirs = newest_per_id(as_rows(theirs))
+    if theirs.shape[0] == 0 or mine.shape[0] == 0:
+        return mine.copy()
+    pos = np.clip(np.searchsorted(theirs[:, ID], mine[:, ID]), 0, theirs.shape[0] - 1)
+    known = theirs[pos, ID] == mine[:, ID]
+    newer = ~known | (mine[:, STAMP] > theirs[pos, STAMP])
+    return mine[newer]
+
+
+def _mix64(z: np.ndarray) -> np.ndarray:
+    """splitmix64 finaliser (vectorised; uint64 arithmetic wraps modulo 2**64 by design)."""
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+def rows_digest(rows: np.ndarray) -> tuple:
+    """Digest ``(count, hash)`` of the (id, stamp) pairs of a deduplicated row set.
+
+    The hash is an order-independent sum of mixed (id, stamp bits) modulo 2**64, truncated to 53 bits
+    so that both numbers are exact in a float64 message header. Equal digests mean, up to a 2**-53
+    collision chance, that two agents hold the same kernels with the same stamps.
+    """
+    if rows.shape[0] == 0:
+        return (0, 0)
+    ids = rows[:, ID].astype(np.uint64)
+    stamps = np.ascontiguousarray(rows[:, STAMP]).view(np.uint64)
+    with np.errstate(over='ignore'):
+        mixed = _mix64(_mix64(ids + np.uint64(0x9E3779B97F4A7C15)) ^ stamps)
+        total = np.bitwise_and(mixed.sum(dtype=np.uint64), _HASH_MASK)
+    return (int(rows.shape[0]), int(total))
+
+
+def _changed_entries(old: np.ndarray, new: np.ndarray) -> int:
+    """How many rows of ``new`` (sorted, unique ids, a superset of ``old``'s ids) differ from ``old``."""
+    if old.shape[0] == 0:
+        return int(new.shape[0])
+    pos = np.clip(np.searchsorted(old[:, ID], new[:, ID]), 0, old.shape[0] - 1)
+    same = (old[pos] == new).all(axis=1)
+    return int((~same).sum())
+
+
+@dataclass
+class MergeStats:
+    """What one :meth:`KernelSet.merge` did with the rows it was given."""
+    offered: int = 0          # rows handed in
+    invalid: int = 0          # malformed rows (non-finite, bad id, negative speed)
+    about_self: int = 0       # rows about this agent (own entry is authoritative)
+    too_old: int = 0          # older than max_age
+    from_future: int = 0      # stamped more than max_future ahead of now
+    updated: int = 0          # ids that were unknown or got a newer stamp
+
+
+class KernelSet:
+    """S_i: the rows one agent knows, sorted by id, own row always present once set.
+
+    ``max_age``: entries with ``now − stamp > max_age`` are dropped (see module docstring).
+    ``max_future``: rows stamped more than this ahead of ``now`` are rejected (a clock-skewed or
+    hostile row would otherwise win every merge forever). Both in the caller's time unit.
+    """
+
+    def __init__(self, own_id: int, max_age: float = np.inf, max_future: float = np.inf):
+        if not 0 <= int(own_id) <= MAX_ID:
+            raise ValueError(f'own_id must be in [0, {MAX_ID}], got {own_id}')
+        self.own_id = int(own_id)
+        self.max_age = float(max_age)
+        self.max_future = float(max_future)
+        self._rows = empty_rows()
+        self._version = 0
+        self._digest_cache = (-1, (0, 0))
+
+    # -- reading -------------------------------------------------------------------------------
+    @property
+    def rows(self) -> np.ndarray:
+        """A copy of the rows (n, 6), sorted by id."""
+        return self._rows.copy()
+
+    def view(self) -> np.ndarray:
+        """The internal rows array, read-only (no copy; do not keep it across merges)."""
+        out = self._rows.view()
+        out.flags.writeable = False
+        return out
+
+    def __len__(self) -> int:
+        return self._rows.shape[0]
+
+    @property
+    def version(self) -> int:
+        """Incremented on every change of the stored rows."""
+        return self._version
+
+    def own_row(self) -> np.ndarray | None:
+        idx = self._index_of(self.own_id)
+        return None if idx is None else self._rows[idx].copy()
+
+    def digest(self) -> tuple:
+        """:func:`rows_digest` of the current rows (cached per version)."""
+        if self._digest_cache[0] != self._version:
+            self._digest_cache = (self._version, rows_digest(self._rows))
+        return self._digest_cache[1]
+
+    def _index_of(self, agent_id: int):
+        ids = self._rows[:, ID]
+        i = int(np.searchsorted(ids, agent_id))
+        return i if i < ids.size and ids[i] == agent_id else None
+
+    # -- writing -------------------------------------------------------------------------------
+    def set_own(self, stamp: float, x: float, y: float, theta: float, speed: float) -> None:
+        """Write this agent's own row (always authoritative, whatever its stamp)."""
+        row = np.array([self.own_id, stamp, x, y, theta, speed], dtype=float)
+        idx = self._index_of(self.own_id)
+        if idx is None:
+            self._rows = newest_per_id(np.concatenate([self._rows, row[None]]))
+        else:
+            self._rows[idx] = row
+        self._version += 1
+
+    def merge(self, rows, now: float | None = None) -> MergeStats:
+        """Merge foreign rows (newest stamp wins); returns what was accepted and rejected.
+
+        ``now`` enables the age and future checks on incoming rows and ages out stored entries.
+        """
+        incoming = as_rows(rows)
+        stats = MergeStats(offered=incoming.shape[0])
+        valid = valid_row_mask(incoming)
+        stats.invalid = int((~valid).sum())
+        incoming = incoming[valid]
+        self_rows = incoming[:, ID] == self.own_id
+        stats.about_self = int(self_rows.sum())
+        incoming = incoming[~self_rows]
+        if now is not None:
+            old = now - incoming[:, STAMP] > self.max_age
+            future = incoming[:, STAMP] - now > self.max_future
+            stats.too_old, stats.from_future = int(old.sum()), int(future.sum())
+            incoming = incoming[~old & ~future]
+        if incoming.shape[0]:
+            merged = merge_rows(self._rows, incoming)
+            stats.updated = _changed_entries(self._rows, merged)
+            if stats.updated:
+                self._rows = merged
+                self._version += 1
+        if now is not None:
+            self.age_out(now)
+        return stats
+
+    def age_out(self, now: float) -> int:
+        """Drop foreign entries older than ``max_age`` at time ``now``; returns how many."""
+        stale = (now - self._rows[:, STAMP] > self.max_age) & (self._rows[:, ID] != self.own_id)
+        n = int(stale.sum())
+        if n:
+            self._rows = self._rows[~stale]
+            self._version += 1
+        return n
+
+    def forget(self, agent_ids) -> int:
+        """Drop the given foreign ids (e.g. agents known to be gone); returns how many."""
+        drop = np.isin(self._rows[:, ID], np.asarray(agent_ids, dtype=float)) & (self._rows[:, ID] != self.own_id)
+        n = int(drop.sum())
+        if n:
+            self._rows = self._rows[~drop]
+            self._version += 1
+        return n

@@ -1,0 +1,242 @@
+"""Monitor node: scores what the swarm actually does and writes the run's report.
+
+Parameters
+----------
+scenario : str         scenario file or shipped name
+method : str           planner method, recorded in the report ('none' for baselines)
+out_dir : str          where report.json and trajectory.npz go ('' : don't write)
+expected_agents : int  recorded in the report; robots are discovered, not listed
+seed : int             Monte Carlo seed for the track detections (default: the scenario's)
+
+Robots are discovered from the graph (topics /robot_<i>/state). Tick t is scored once every live
+robot reported it; a robot whose newest state lags the clock by two ticks or more is lost (the
+sim_clock could only have advanced without it). Publishes /doc/score every tick; at the horizon
+writes the report and publishes a last score whose message is 'final'.
+"""
+from __future__ import annotations
+
+import fnmatch
+import json
+import time
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+
+from doc_msgs_py import topics
+from doc_msgs_py.codecs import (DecodeError, KeyValueReport, decode_agent_state, decode_clock, decode_plan,
+                                decode_report, encode_report)
+
+STATE_PATTERN = topics.AGENT_STATE.name.replace('{robot_id}', '*')
+LOST_AFTER_TICKS = 2
+STATES_KEPT = 16
+
+
+class MonitorNode(Node):
+    def __init__(self):
+        super().__init__('monitor')
+        d = lambda text: ParameterDescriptor(description=text)  # noqa: E731
+        self.declare_parameter('scenario', '', d('scenario file or shipped name'))
+        self.declare_parameter('method', '', d("planner method for the report ('none' for baselines)"))
+        self.declare_parameter('out_dir', '', d('directory for report.json and trajectory.npz'))
+        self.declare_parameter('expected_agents', 0, d('agents the launcher started (report only)'))
+        self.declare_parameter('seed', -1, d('track Monte Carlo seed (-1: scenario seed)'))
+        from doc_planner.scenario_files import load_named_scenario
+        self.scenario = load_named_scenario(self.get_parameter('scenario').value)
+        self.tick_s = self.scenario.time.tick
+        self.horizon = self.scenario.time.horizon
+        self.states: dict = {}            # topic → deque of AgentState
+        self.lost: set = set()
+        self.roster: list = []            # robots in order of first appearance (columns of the history)
+        self.pending: list = []           # clock times not yet scored
+        self.scored_until = -np.inf
+        self.latest_clock = 0.0
+        self.scorer = None
+        self.plan = None
+        self.counts = {'states': 0, 'states_malformed': 0, 'plans': 0, 'plans_malformed': 0,
+                       'agent_stats_malformed': 0}
+        self.agent_stats: dict = {}
+        self.started_wall = None
+        self.final_wait_started = None
+        self.done = False
+        self._score_pub = self.create_publisher(topics.SCORE.msg_type, topics.SCORE.name, topics.SCORE.qos)
+        self.create_subscription(topics.CLOCK.msg_type, topics.CLOCK.name, self._on_clock, topics.CLOCK.qos)
+        self.create_subscription(topics.PLAN.msg_type, topics.PLAN.name, self._on_plan, topics.PLAN.qos)
+        self.create_subscription(topics.AGENT_STATS.msg_type, topics.AGENT_STATS.name, self._on_stats,
+                                 topics.AGENT_STATS.qos)
+        self._subscribed = set()
+        self.create_timer(0.5, self._discover)
+        self.create_timer(0.2, self._final_timeout)
+
+    # ---------------------------------------------------------------- inputs
+    def _discover(self) -> None:
+        for name, _ in self.get_topic_names_and_types():
+            if name not in self._subscribed and fnmatch.fnmatch(name, STATE_PATTERN):
+                self._subscribed.add(name)
+                self.create_subscription(topics.AGENT_STATE.msg_type, name,
+                                         lambda m, key=name: self._on_state(key, m), topics.AGENT_STATE.qos)
+
+    def _on_state(self, key, msg) -> None:
+        try:
+            state = decode_agent_state(msg)
+        except DecodeError as exc:
+            self.counts['states_malformed'] += 1
+            self.get_logger().warn(f'{key}: rejected state: {exc}')
+            return
+        self.counts['states'] += 1
+        self.states.setdefault(key, deque(maxlen=STATES_KEPT)).append(state)
+        self.lost.discard(key)
+        self._score_ready()
+
+    def _on_plan(self, msg) -> None:
+        try:
+            plan = decode_plan(msg)
+        except DecodeError as exc:
+            self.counts['plans_malformed'] += 1
+            self.get_logger().error(f'rejected plan: {exc}')
+            return
+        self.counts['plans'] += 1
+        if self.plan is None or plan.version > self.plan.version:
+            self.plan = plan
+            self.scorer = None       # rebuilt with the plan at the next tick
+
+    def _on_stats(self, msg) -> None:
+        try:
+            report = decode_report(msg)
+        except DecodeError:
+            self.counts['agent_stats_malformed'] += 1
+            return
+        self.agent_stats[report.name] = report.values
+
+    def _on_clock(self, msg) -> None:
+        t = decode_clock(msg)
+        if t > self.latest_clock or (t == 0.0 and not self.pending and self.scored_until < 0):
+            self.latest_clock = max(t, self.latest_clock)
+            if t > self.scored_until and t not in self.pending:
+                self.pending.append(t)
+        self._score_ready()
+
+    # ---------------------------------------------------------------- scoring
+    def _state_at(self, key, t):
+        for state in reversed(self.states[key]):
+            if abs(state.stamp - t) < 1e-6:
+                return state
+        return None
+
+    def _score_ready(self) -> None:
+        while self.pending and not self.done:
+            t = self.pending[0]
+            for key, history in self.states.items():
+                if history[-1].stamp < t - (LOST_AFTER_TICKS - 0.5) * self.tick_s and \
+                        self.latest_clock >= t + (LOST_AFTER_TICKS - 1) * self.tick_s:
+                    if key not in self.lost:
+                        self.get_logger().warn(f'{key} lost (last state at t = {history[-1].stamp:g} s)')
+                    self.lost.add(key)
+            live = [k for k in self.states if k not in self.lost]
+            if not live or any(self._state_at(k, t) is None and self.states[k][-1].stamp < t for k in live):
+                return
+            self.roster.extend(k for k in sorted(live) if k not in self.roster)
+            self._score(t, [None if k in self.lost else (self._state_at(k, t) or self.states[k][-1])
+                            for k in self.roster])
+            self.pending.pop(0)
+            self.scored_until = t
+
+    def _score(self, t, states) -> None:
+        from doc_planner.scoring import SwarmScorer
+        if self.scorer is None:
+            self.scorer = SwarmScorer(self.scenario, self.plan)
+            self.started_wall = time.monotonic()
+        nan = float('nan')
+        xy = np.array([[nan, nan] if s is None else [s.x, s.y] for s in states])
+        theta = np.array([nan if s is None else s.theta for s in states])
+        speed = np.array([nan if s is None else s.speed for s in states])
+        out = self.scorer.tick(t, xy, theta, speed)
+        out.update(agents_lost=float(len(self.lost)), states_malformed=float(self.counts['states_malformed']))
+        final = t >= self.horizon - 1e-6
+        if final:
+            self._finish(out)
+        self._score_pub.publish(encode_report(KeyValueReport('score', out, 'ok', 'final' if final else 'tick'),
+                                              stamp=t))
+
+    def _final_timeout(self) -> None:
+        """At the horizon, robots that never report the last tick are lost after sim.stale_timeout."""
+        if self.done or not self.pending or self.pending[0] < self.horizon - 1e-6:
+            self.final_wait_started = None
+            return
+        now = time.monotonic()
+        if self.final_wait_started is None:
+            self.final_wait_started = now
+        elif now - self.final_wait_started > self.scenario.sim.stale_timeout:
+            t = self.pending[0]
+            self.lost.update(k for k in self.states if self._state_at(k, t) is None)
+            self._score_ready()
+
+    def _finish(self, last: dict) -> None:
+        self.done = True
+        sc, s = self.scorer, self.scenario
+        seed = self.get_parameter('seed').value
+        rng = np.random.default_rng(s.seed if seed < 0 else seed)
+        detected, total = sc.track_detections(rng)
+        J, terms = sc.running_cost()
+        messages = dict(self.counts)
+        for values in self.agent_stats.values():
+            for key, value in values.items():
+                if key not in ('kernels_known', 'ticks'):
+                    messages[f'gossip_{key}'] = messages.get(f'gossip_{key}', 0) + int(value)
+        known = [v['kernels_known'] for v in self.agent_stats.values() if 'kernels_known' in v]
+        coverage = [v for v in (sc.frame_lagrangian[k][1].get('coverage') for k in sorted(sc.frame_lagrangian))
+                    if v is not None]
+        w_s = s.objective.weights['coverage'] or 1.0
+        report = {
+            'scenario': s.name, 'policy': s.policy, 'method': self.get_parameter('method').value,
+            'agents': s.agents.count, 'agents_started': self.get_parameter('expected_agents').value,
+            'seed': s.seed, 'sim_time_s': last['t'],
+            'wall_time_s': time.monotonic() - (self.started_wall or time.monotonic()),
+            'kl_goal_initial': sc.kl_goal[0] if sc.kl_goal else None,
+            'kl_goal_final': sc.kl_goal[-1] if sc.kl_goal else None,
+            'kl_plan_mean': float(np.mean(sc.kl_plan)) if sc.kl_plan else None,
+            'cost_J': J, 'cost_terms': terms, 'units': {'length': s.units.length_name, 'time': s.units.time_name},
+            'lagrangian': {str(sc.problem.times[k]): v[0] for k, v in sorted(sc.frame_lagrangian.items())},
+            'coverage_mean': float(-np.mean(coverage) / w_s) if coverage else None,
+            'track_detections': int(detected), 'track_targets': int(total),
+            'obstacle_violations': int(sc.violations), 'agents_lost': len(self.lost),
+            'agents_lost_names': sorted(self.lost), 'messages': messages,
+            'kernels_known_min': min(known) if known else None,
+        }
+        out_dir = self.get_parameter('out_dir').value
+        if out_dir:
+            out = Path(out_dir)
+            out.mkdir(parents=True, exist_ok=True)
+            np.savez_compressed(out / 'trajectory.npz', t=np.array(sc.history_t),
+                                positions=_stack_ragged(sc.history_xy))
+            (out / 'report.json').write_text(json.dumps(report, indent=2, sort_keys=True, default=float) + '\n')
+        self.get_logger().info(f'final: J = {J:.6g}, detections {detected}/{total}, lost {len(self.lost)}')
+        last.update(cost_J=J, track_detections=float(detected), track_targets=float(total))
+
+
+def _stack_ragged(rows) -> np.ndarray:
+    """(T, N_max, 2) with NaN where a tick had fewer agents (lost robots)."""
+    n = max(r.shape[0] for r in rows)
+    out = np.full((len(rows), n, 2), np.nan)
+    for i, r in enumerate(rows):
+        out[i, :r.shape[0]] = r
+    return out
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = MonitorNode()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,145 @@
+"""Scoring what the swarm actually does (the monitor's pure core, no ROS).
+
+From the true agent positions and controls: the centralised KDE ℘̂ on the planner's grid (5.10),
+KL(℘̂‖g) (7.2), KL(℘̂‖℘*(t)), obstacle violations, and at the plan frame times the Lagrangian
+L(t_k) of the planner's own cost terms evaluated on (℘̂, û), so the running J = Σ dt_k L(t_k) uses
+the planner's quadrature and is directly comparable with the plan's J. û is the kernel-weighted
+(Nadaraya–Watson) average of the agents' control velocities. At the end, the track-detection Monte
+Carlo of tables 8.1/8.2 on the recorded positions. Everything is computed in scenario units.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from doc_msgs_py.scenario import Scenario
+
+from .costs import KLTerm, kl_divergence
+from .kde import kde_on_grid
+from .obstacles import inside_obstacles
+from .plan_field import PlanField
+from .planning import build_problem, scale_scenario, scaled_obstacles
+from .problem import lagrangian
+
+# Where ℘̂ carries less than this fraction of its peak, û is not defined by any agent and is 0
+# (it is multiplied by ℘̂ in every cost term anyway).
+VELOCITY_SUPPORT = 1e-9
+# Stand-in position (scenario units) for robots absent at a tick in the track Monte Carlo.
+FAR_AWAY = 1e9
+
+
+@dataclass
+class SwarmScorer:
+    scenario: Scenario
+    plan: object = None                  # doc_msgs_py.codecs.DensityPlan (SI) or None
+    history_t: list = field(default_factory=list)
+    history_xy: list = field(default_factory=list)
+    frame_lagrangian: dict = field(default_factory=dict)   # plan frame k → (L, per-term dict)
+    kl_goal: list = field(default_factory=list)
+    kl_plan: list = field(default_factory=list)
+    violations: int = 0
+
+    def __post_init__(self):
+        s = self.scenario
+        self.scaled = scale_scenario(s)
+        self.problem = build_problem(s, self.scaled)
+        self.L, self.T = s.units.length, s.units.time
+        self.grid = self.scaled.grid
+        self.bandwidth = s.agents.kde_bandwidth / self.L
+        self.goal = None if self.scaled.goal_density is None else KLTerm(self.scaled.goal_density, self.grid.cell_area)
+        self.obstacles = scaled_obstacles(s)
+        self.plan_field = None
+        if self.plan is not None:
+            self.plan_field = PlanField(self.plan.times / self.T, self.plan.x / self.L, self.plan.y / self.L,
+                                        self.plan.density * self.L ** 2, version=self.plan.version)
+
+    # ---------------------------------------------------------------- per tick
+    def density(self, xy: np.ndarray) -> np.ndarray:
+        """℘̂ on the grid from positions in scenario units, renormalised on W (kernels leak at walls)."""
+        p, _ = kde_on_grid(self.grid.x, self.grid.y, xy, self.bandwidth)
+        return p / self.grid.integrate(p)
+
+    def velocity_field(self, xy: np.ndarray, velocity: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """û (2, ny, nx): Σ_i K(x − x_i) v_i / Σ_i K(x − x_i)."""
+        raw, _ = kde_on_grid(self.grid.x, self.grid.y, xy, self.bandwidth)
+        u = np.zeros((2,) + self.grid.shape)
+        for axis in range(2):
+            weighted, _ = kde_on_grid(self.grid.x, self.grid.y, xy, self.bandwidth, values=velocity[:, axis])
+            u[axis] = np.where(raw > VELOCITY_SUPPORT * raw.max(), weighted / np.maximum(raw, 1e-300), 0.0)
+        return u
+
+    def tick(self, t_s: float, positions_m: np.ndarray, theta: np.ndarray, speed_ms: np.ndarray) -> dict:
+        """Score one tick (SI in); returns the per-tick numbers (scenario units for costs).
+
+        Rows are robots in a fixed order (the history's columns); NaN rows are robots lost at this
+        tick, left out of every estimate.
+        """
+        self.history_t.append(float(t_s))
+        self.history_xy.append(np.asarray(positions_m, float).copy())
+        present = np.isfinite(positions_m).all(axis=1)
+        xy = np.asarray(positions_m, float)[present] / self.L
+        theta, speed_ms = np.asarray(theta, float)[present], np.asarray(speed_ms, float)[present]
+        p = self.density(xy)
+        out = {'t': float(t_s), 'agents_heard': float(xy.shape[0])}
+        if self.goal is not None:
+            out['kl_goal'] = float(kl_divergence(p, self.goal.g, self.grid.cell_area, self.goal.floor))
+            self.kl_goal.append(out['kl_goal'])
+        if self.plan_field is not None:
+            target = self.plan_field.frame(t_s / self.T)
+            target = target / self.grid.integrate(target)
+            plan_term = KLTerm(target, self.grid.cell_area)
+            out['kl_plan'] = float(kl_divergence(p, plan_term.g, self.grid.cell_area, plan_term.floor))
+            self.kl_plan.append(out['kl_plan'])
+        inside = int(inside_obstacles(xy, self.obstacles).sum()) if self.obstacles else 0
+        self.violations += inside
+        out['obstacle_violations'] = float(self.violations)
+        k = self._frame_index(t_s / self.T)
+        if k is not None:
+            v = np.asarray(speed_ms, float)[:, None] * np.column_stack([np.cos(theta), np.sin(theta)]) * self.T / self.L
+            u = self.velocity_field(xy, v, p)
+            L_k, per_term, _, _ = lagrangian(self.problem.terms, k, p, u)
+            self.frame_lagrangian[k] = (L_k, per_term)
+            out['lagrangian'] = L_k
+            if 'coverage' in per_term:
+                out['coverage'] = -per_term['coverage'] / next(t.weight for t in self.problem.terms
+                                                               if t.name == 'coverage')
+        out['cost_J'] = self.running_cost()[0]
+        return out
+
+    def _frame_index(self, t: float):
+        """Plan frame k whose time t_k this tick (in scenario time units) lands on, else None."""
+        times = self.problem.times
+        k = int(np.argmin(np.abs(times - t)))
+        tick = self.scenario.time.tick / self.T
+        return k if abs(times[k] - t) < 0.5 * tick and k not in self.frame_lagrangian else None
+
+    def running_cost(self) -> tuple:
+        """J = Σ_{k≥1 scored} dt_k L(t_k) (the planner's right-end rule) and its per-term split."""
+        dts = np.diff(self.problem.times)
+        J, terms = 0.0, {}
+        for k, (L_k, per_term) in self.frame_lagrangian.items():
+            if k >= 1:
+                J += dts[k - 1] * L_k
+                for name, value in per_term.items():
+                    terms[name] = terms.get(name, 0.0) + dts[k - 1] * value
+        return J, terms
+
+    # ---------------------------------------------------------------- end of run
+    def track_detections(self, rng: np.random.Generator) -> tuple:
+        """(detected, total) target tracks over [T0, Tf] from the recorded positions (tables 8.1/8.2)."""
+        cv = self.scenario.objective.coverage
+        if cv is None or not self.history_t:
+            return 0, 0
+        from .planning import scaled_gmm
+        from .tracks import count_track_detections
+        n = max(r.shape[0] for r in self.history_xy)
+        positions = np.full((len(self.history_xy), n, 2), FAR_AWAY)   # absent robots detect nothing
+        for i, r in enumerate(self.history_xy):
+            positions[i, :r.shape[0]] = np.where(np.isfinite(r), r / self.L, FAR_AWAY)
+        times = np.array(self.history_t) / self.T
+        x_min, x_max, y_min, y_max = (v / self.L for v in self.scenario.workspace)
+        return count_track_detections(positions, times, cv.targets_mc, scaled_gmm(cv.target, self.L),
+                                      cv.heading_intervals, cv.target_speed * self.T / self.L,
+                                      cv.sensor_range / self.L, cv.k, times[0] if times.size else 0.0,
+                                      self.problem.times[-1], rng, workspace=(x_min, x_max, y_min, y_max))

@@ -1,0 +1,181 @@
+"""Gossip protocol (5.1.1): convergence rate, range limits, multi-hop relay, loss, malformed input.
+References are independent: scipy.stats for the KDE, brute-force distances, graph theory bounds."""
+import numpy as np
+import pytest
+from scipy.sparse.csgraph import connected_components, shortest_path
+from scipy.spatial.distance import cdist
+from scipy.stats import multivariate_normal
+
+from doc_agents.gossip import (BEACON, BROADCAST, PUSH, REPLY, GossipAgent, GossipConfig, GossipMessage,
+                               simulate_gossip)
+from doc_planner.kde import kde
+
+
+def geometric_graph(rng, n, side, radius):
+    """Positions uniform in a square whose range graph is connected but not complete."""
+    while True:
+        pos = rng.uniform(0, side, (n, 2))
+        adj = cdist(pos, pos) <= radius
+        if connected_components(adj, directed=False)[0] == 1 and not adj.all():
+            return pos, adj
+
+
+def test_fully_informed_kde_equals_centralised_kde():
+    rng = np.random.default_rng(0)
+    pos, _ = geometric_graph(rng, 40, 10.0, 3.0)
+    result = simulate_gossip(pos, 3.0, rng)
+    assert result.rounds_to_full_knowledge is not None
+    h = 0.7
+    probe = rng.uniform(0, 10, (25, 2))
+    central = sum(multivariate_normal(mean=p, cov=h ** 2 * np.eye(2)).pdf(probe) for p in pos) / len(pos)
+    for agent in result.agents:
+        rows = agent.kernels.rows
+        density, _ = kde(probe, rows[:, 2:4], h)
+        np.testing.assert_allclose(density, central, rtol=1e-12, atol=1e-300)
+
+
+@pytest.mark.parametrize('variant', ['push_pull', 'exchange_only'])
+@pytest.mark.parametrize('n', [50, 200])
+def test_complete_graph_rounds_within_rumour_spreading_bound(n, variant):
+    bound = 1.5 * (np.log2(n) + np.log(n))
+    rounds = []
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        result = simulate_gossip(rng.uniform(0, 1, (n, 2)), 2.0, rng, variant=variant)   # all in range
+        rounds.append(result.rounds_to_full_knowledge)
+    assert None not in rounds and np.mean(rounds) <= bound, (rounds, bound)
+    if variant == 'push_pull':
+        assert max(rounds) == 1          # beacons alone inform everyone in one round on K_n
+    else:
+        # Round 1 only discovers neighbours; one exchange round leaves each agent knowing a handful.
+        assert min(rounds) >= 3
+
+
+def test_range_limit_no_direct_knowledge_beyond_radius_and_multi_hop_relay():
+    rng = np.random.default_rng(1)
+    radius = 2.5
+    pos, adj = geometric_graph(rng, 60, 12.0, radius)
+    result = simulate_gossip(pos, radius, rng)
+    assert result.rounds_to_full_knowledge is not None
+    assert result.counters['dropped_out_of_range'] > 0      # neighbourhood cells reach beyond range
+    relayed = 0
+    for i, agent in enumerate(result.agents):
+        heard = agent.peers.ids                              # senders of every accepted message
+        assert np.all(adj[i, heard]), 'accepted a message from out of range'
+        far = np.flatnonzero(~adj[i])
+        known = agent.kernels.rows[:, 0].astype(int)
+        assert set(far) <= set(known)                        # yet far kernels are known: relayed
+        relayed += len(far)
+    assert relayed > 0
+    # Information moves at most two hops a round (beacon, then a reply), so the graph diameter
+    # bounds the rounds from below.
+    hops = shortest_path(adj.astype(float), unweighted=True, directed=False)
+    assert result.rounds_to_full_knowledge >= np.ceil(hops.max() / 2)
+
+
+def test_chain_needs_multi_hop_relay():
+    n = 12
+    pos = np.column_stack([np.arange(n) * 1.0, np.zeros(n)])
+    result = simulate_gossip(pos, 1.2, np.random.default_rng(2))
+    assert result.rounds_to_full_knowledge is not None
+    assert result.rounds_to_full_knowledge >= (n - 1) / 2
+    for i, agent in enumerate(result.agents):
+        assert set(agent.peers.ids) <= {i - 1, i + 1}
+
+
+def test_out_of_range_message_is_dropped_not_merged():
+    agent = GossipAgent(0, GossipConfig(comm_radius=1.0), np.random.default_rng(0))
+    agent.set_own(0.0, 0.0, 0.0, 0.0, 0.0)
+    far = GossipMessage(BEACON, 7, BROADCAST, (1.5, 0.0), 0.0, [[7, 0.0, 1.5, 0.0, 0, 0]])
+    relayed = GossipMessage(PUSH, 3, 0, (0.5, 0.0), 0.0, [[7, 0.0, 1.5, 0.0, 0, 0], [3, 0, 0.5, 0, 0, 0]])
+    assert agent.receive(far, 0.0) == []
+    assert agent.counters['dropped_out_of_range'] == 1 and len(agent.kernels) == 1
+    replies = agent.receive(relayed, 0.0)
+    assert sorted(agent.kernels.rows[:, 0]) == [0, 3, 7]     # the far kernel arrives relayed
+    assert len(replies) == 1 and replies[0].kind == REPLY and replies[0].dest_id == 3
+    np.testing.assert_array_equal(replies[0].rows[:, 0], [0])  # exactly what the pusher lacked
+
+
+def test_loss_tolerated():
+    rng = np.random.default_rng(4)
+    pos, _ = geometric_graph(rng, 40, 10.0, 3.0)
+    clean = simulate_gossip(pos, 3.0, np.random.default_rng(5))
+    lossy = simulate_gossip(pos, 3.0, np.random.default_rng(5), loss_prob=0.4)
+    assert lossy.rounds_to_full_knowledge is not None
+    assert lossy.deliveries_per_round.mean() < clean.deliveries_per_round.mean()
+
+
+def test_dead_agent_ages_out():
+    cfg = GossipConfig(comm_radius=5.0, max_age=3.0)
+    a, b = (GossipAgent(i, cfg, np.random.default_rng(i)) for i in (0, 1))
+    a.set_own(0.0, 0, 0, 0, 0)
+    b.set_own(0.0, 1, 0, 0, 0)
+    for m in b.outgoing(0.0):
+        a.receive(m, 0.0)
+    assert 1 in a.kernels.rows[:, 0] and 1 in a.neighbours()
+    for t in (1.0, 2.0, 3.0, 4.0):                         # b is silent from now on
+        a.set_own(t, 0, 0, 0, 0)
+        out = a.outgoing(t)
+    assert 1 not in a.kernels.rows[:, 0] and 1 not in a.neighbours()
+    assert [m.kind for m in out] == [BEACON]               # nobody left to push to
+
+
+def test_push_skipped_when_digests_agree_and_overhear_flag():
+    cfg = GossipConfig(comm_radius=5.0)
+    agents = [GossipAgent(i, cfg, np.random.default_rng(i)) for i in range(3)]
+    for i, a in enumerate(agents):
+        a.set_own(0.0, float(i), 0.0, 0.0, 0.0)
+    for _ in range(3):
+        msgs = [m for a in agents for m in a.outgoing(1.0)]
+        replies = []
+        for a in agents:
+            replies += a.receive([m for m in msgs if m.sender_id != a.agent_id], 1.0)
+        for a in agents:
+            a.receive([m for m in replies if m.dest_id == a.agent_id], 1.0)
+    assert all(len(a.kernels) == 3 for a in agents)
+    assert all(a.eligible_partners().size == 0 for a in agents)
+    assert all([m.kind for m in a.outgoing(2.0)] == [BEACON] for a in agents)
+    # A push addressed to someone else: ignored unless overhearing.
+    other = GossipMessage(PUSH, 1, 2, (1.0, 0.0), 2.0, [[9, 2.0, 1.0, 0.5, 0, 0]])
+    before = agents[0].counters['dropped_not_addressed']
+    agents[0].receive(other, 2.0)
+    assert agents[0].counters['dropped_not_addressed'] == before + 1
+    assert 9 not in agents[0].kernels.rows[:, 0]
+    listener = GossipAgent(0, GossipConfig(comm_radius=5.0, overhear=True), np.random.default_rng(0))
+    listener.set_own(0.0, 0, 0, 0, 0)
+    assert listener.receive(other, 2.0) == []                # merged, but no reply to others' pushes
+    assert 9 in listener.kernels.rows[:, 0]
+
+
+def test_malformed_messages_counted_and_survived():
+    agent = GossipAgent(0, GossipConfig(comm_radius=5.0), np.random.default_rng(0))
+    agent.set_own(0.0, 0, 0, 0, 0)
+    with pytest.raises(ValueError):
+        GossipMessage(PUSH, 1, 0, (0, 0), 0.0, np.zeros((2, 5)))
+    bad_kind = GossipMessage(9, 1, 0, (0, 0), 0.0, [[1, 0, 0, 0, 0, 0]])
+    bad_xy = GossipMessage(PUSH, 1, 0, (np.nan, 0), 0.0, [[1, 0, 0, 0, 0, 0]])
+    bad_rows = GossipMessage(PUSH, 2, 0, (1, 0), 0.0, [[np.nan, 0, 0, 0, 0, 0], [2, 0, 1, 0, 0, 0]])
+    agent.receive([bad_kind, bad_xy, 'garbage', bad_rows], 0.0)
+    assert agent.counters['dropped_malformed'] == 3
+    assert agent.counters['rows_rejected'] == 1
+    assert sorted(agent.kernels.rows[:, 0]) == [0, 2]
+    assert [s for _, _, s in agent.last_status] == ['malformed', 'malformed', 'malformed', 'ok']
+
+
+def test_header_round_trip():
+    msg = GossipMessage(REPLY, 4, 9, (1.5, -2.0), 3.25, [[4, 3.25, 1.5, -2.0, 0.1, 0.2]], (1, 2 ** 52 + 7))
+    back = GossipMessage.from_header(msg.header(), msg.rows)
+    assert back == GossipMessage(REPLY, 4, 9, (1.5, -2.0), 3.25, back.rows, (1, 2 ** 52 + 7))
+    np.testing.assert_array_equal(back.rows, msg.rows)
+    assert msg.nbytes == 64 + 48
+
+
+def test_overhearing_is_faster_in_rounds():
+    rounds = {'push_pull': [], 'overhear': []}
+    for seed in range(3):
+        rng = np.random.default_rng(10 + seed)
+        pos, _ = geometric_graph(rng, 80, 14.0, 2.5)
+        for variant in rounds:
+            res = simulate_gossip(pos, 2.5, np.random.default_rng(seed), variant=variant)
+            rounds[variant].append(res.rounds_to_full_knowledge)
+    assert np.mean(rounds['overhear']) < np.mean(rounds['push_pull']), rounds
