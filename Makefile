@@ -28,7 +28,7 @@ $(BUILT): $(STAMP) $(SOURCES)
 build: $(BUILT)
 
 demo: build
-	./tools/with-env doc-swarm validate quickstart
+	./tools/with-env doc-swarm run quickstart --out $(DEMO_OUT)
 
 test: build
 	./tools/with-env python -m pytest $(PYTEST_ARGS)

@@ -65,3 +65,35 @@ def processes(tmp_path):
     procs.stop_processes(started, grace=5.0)
     leftovers = [p.name for p in started if procs.group_alive(p.popen.pid)]
     assert not leftovers, f'processes outlived the test: {leftovers}'
+
+
+def processes_referring_to(path) -> list:
+    """PIDs of live processes whose command line or environment mentions ``path`` (leak check)."""
+    needle = str(path).encode()
+    found = []
+    for entry in Path('/proc').iterdir():
+        if not entry.name.isdigit() or int(entry.name) == os.getpid():
+            continue
+        try:
+            blob = (entry / 'cmdline').read_bytes() + (entry / 'environ').read_bytes()
+            state = (entry / 'stat').read_text().split()[2]
+        except OSError:
+            continue
+        if needle in blob and state != 'Z':
+            found.append(int(entry.name))
+    return found
+
+
+def write_scenario(tmp_path, name: str = 'quickstart', **changes) -> Path:
+    """A copy of a shipped scenario with nested keys changed, e.g. write_scenario(p, **{'time.horizon': 2.0})."""
+    import yaml
+    data = yaml.safe_load((ROOT / 'scenarios' / f'{name}.yaml').read_text())
+    for dotted, value in changes.items():
+        target = data
+        *parents, last = dotted.split('.')
+        for key in parents:
+            target = target.setdefault(key, {})
+        target[last] = value
+    path = tmp_path / f'{name}_test.yaml'
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path

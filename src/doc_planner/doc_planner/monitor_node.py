@@ -130,8 +130,9 @@ class MonitorNode(Node):
         while self.pending and not self.done:
             t = self.pending[0]
             for key, history in self.states.items():
-                if history[-1].stamp < t - (LOST_AFTER_TICKS - 0.5) * self.tick_s and \
-                        self.latest_clock >= t + (LOST_AFTER_TICKS - 1) * self.tick_s:
+                # The clock could only move two ticks past t without this robot's report of t if the
+                # sim_clock stopped waiting for it.
+                if history[-1].stamp < t - 1e-6 and self.latest_clock >= t + LOST_AFTER_TICKS * self.tick_s - 1e-6:
                     if key not in self.lost:
                         self.get_logger().warn(f'{key} lost (last state at t = {history[-1].stamp:g} s)')
                     self.lost.add(key)

@@ -1,0 +1,101 @@
+"""The doc-swarm launcher end to end with real node processes on an isolated domain."""
+import json
+import os
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pytest
+
+from doc_planner.procs import ros2_run_command
+from tests.conftest import DOMAIN_ID, ROOT, processes_referring_to, write_scenario
+
+pytestmark = [pytest.mark.ros, pytest.mark.scenario]
+
+
+def doc_swarm(*args):
+    return ros2_run_command('doc_planner', 'doc-swarm', args=list(args))
+
+
+def test_quickstart_run_end_to_end(tmp_path):
+    out = tmp_path / 'run'
+    result = subprocess.run(doc_swarm('run', 'quickstart', '--out', str(out), '--record',
+                                      '--domain-id', str(DOMAIN_ID)),
+                            capture_output=True, text=True, timeout=900)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    report = json.loads((out / 'report.json').read_text())
+    for key in ('scenario', 'policy', 'method', 'agents', 'seed', 'sim_time_s', 'wall_time_s', 'kl_goal_initial',
+                'kl_goal_final', 'kl_plan_mean', 'cost_J', 'cost_terms', 'coverage_mean', 'track_detections',
+                'track_targets', 'obstacle_violations', 'agents_lost', 'messages'):
+        assert key in report, key
+    assert report['agents'] == 24 and report['agents_lost'] == 0
+    assert report['kl_goal_final'] < 0.3 * report['kl_goal_initial'], report
+    assert report['obstacle_violations'] == 0
+    assert report['sim_time_s'] == pytest.approx(8 * 3600)
+    assert report['messages']['states_malformed'] == 0 and report['messages']['gossip_accepted'] > 0
+    for png in ('snapshots.png', 'lagrangian.png'):
+        assert (out / png).stat().st_size > 20_000, png
+    assert (out / 'logs' / 'planner.log').exists() and (out / 'logs' / 'agent_0.log').exists()
+    assert processes_referring_to(out) == [], 'a node outlived the launcher'
+    _check_recording(out / 'run.mcap')
+
+
+def _check_recording(path):
+    """The MCAP reads back with a standard ROS 2 decoder: states of every robot, the plan, scores."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    counts, first_state, plan_layout = {}, None, None
+    with open(path, 'rb') as f:
+        for schema, channel, message, decoded in make_reader(f, decoder_factories=[DecoderFactory()]) \
+                .iter_decoded_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            if channel.topic == '/robot_0/state' and first_state is None:
+                first_state = decoded
+            if channel.topic == '/doc/plan':
+                plan_layout = [d.label for d in decoded.layout.dim]
+    assert plan_layout == ['t', 'y', 'x']
+    assert sum(1 for t in counts if t.startswith('/robot_') and t.endswith('/state')) == 24
+    assert counts['/robot_0/state'] > 100 and counts['/doc/score'] > 100 and counts['/clock'] > 100
+    assert first_state.header.frame_id == 'map'
+
+
+def test_killed_agent_is_reported_lost_and_run_completes(tmp_path):
+    scenario = write_scenario(tmp_path, **{'agents.count': 8, 'time.horizon': 2.0, 'time.plan_dt': 0.5,
+                                           'sim.stale_timeout': 3.0})
+    out = tmp_path / 'run'
+    launcher = subprocess.Popen(doc_swarm('run', str(scenario), '--out', str(out), '--domain-id', str(DOMAIN_ID)),
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    try:
+        victim = None
+        deadline = time.monotonic() + 300
+        while victim is None and time.monotonic() < deadline:
+            victim = next((pid for pid in processes_referring_to(out)
+                           if b'robot_id:=3' in open(f'/proc/{pid}/cmdline', 'rb').read()), None)
+            time.sleep(0.5)
+        assert victim is not None, 'agent 3 never started'
+        while not (out / 'logs' / 'sim_clock.log').exists() or \
+                'starting with' not in (out / 'logs' / 'sim_clock.log').read_text():
+            assert time.monotonic() < deadline and launcher.poll() is None
+            time.sleep(0.5)
+        os.kill(victim, signal.SIGKILL)
+        output, _ = launcher.communicate(timeout=600)
+    finally:
+        if launcher.poll() is None:
+            os.killpg(launcher.pid, signal.SIGKILL)
+    assert launcher.returncode == 0, output[-3000:]
+    report = json.loads((out / 'report.json').read_text())
+    assert report['agents_lost'] == 1 and report['agents_lost_names'] == ['/robot_3/state']
+    assert 'agent_3' in report['agent_processes_lost']
+    assert processes_referring_to(out) == []
+
+
+def test_invalid_scenario_exits_2_before_anything_starts(tmp_path):
+    scenario = write_scenario(tmp_path, **{'agents.count': -3})
+    out = tmp_path / 'run'
+    result = subprocess.run(doc_swarm('run', str(scenario), '--out', str(out)), capture_output=True, text=True,
+                            timeout=120)
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines()[-1] == \
+        'doc-swarm: invalid scenario: agents.count: must be a positive integer, got -3'
+    assert not out.exists()
