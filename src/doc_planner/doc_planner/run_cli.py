@@ -153,6 +153,8 @@ class Launcher:
     def run(self) -> dict:
         s, args = self.scenario, self.args
         method = s.planner.method
+        print(f'{s.name}: {s.agents.count} agents, policy {s.policy}, ROS_DOMAIN_ID={self.env["ROS_DOMAIN_ID"]}, '
+              f'output {self.out}', flush=True)
         self.watcher = Watcher()
         if args.record:
             from .recorder import McapRecorder

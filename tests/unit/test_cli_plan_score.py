@@ -1,0 +1,68 @@
+"""`doc-swarm plan` writes the DESIGN §7 files; `doc-swarm score` scores given positions."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from tests.conftest import write_scenario
+
+
+def _cli(*args, timeout=600):
+    return subprocess.run([sys.executable, '-m', 'doc_planner.cli', *args], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+@pytest.fixture(scope='module')
+def small_plan(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp('plan')
+    scenario = write_scenario(tmp, **{'grid.nx': 12, 'grid.ny': 12, 'time.horizon': 4.0, 'time.plan_dt': 1.0,
+                                      'planner.max_iter': 40})
+    result = _cli('plan', str(scenario), '--out', str(tmp / 'out'))
+    assert result.returncode == 0, result.stderr
+    return scenario, tmp / 'out', result.stdout
+
+
+def test_plan_files_follow_the_contract(small_plan):
+    scenario, out, stdout = small_plan
+    with np.load(out / 'plan.npz') as plan:
+        assert sorted(plan.files) == sorted(['t', 'x', 'y', 'density', 'velocity', 'obstacle_mask'])
+        t, x, y, density, velocity, mask = (plan[k] for k in ('t', 'x', 'y', 'density', 'velocity', 'obstacle_mask'))
+    assert t.tolist() == pytest.approx([0, 3600, 7200, 10800, 14400])          # s
+    assert x[0] == pytest.approx(10_000 / 24) and x.shape == (12,) and y.shape == (12,)   # m, cell centres
+    assert density.shape == (5, 12, 12) and velocity.shape == (4, 2, 12, 12)
+    cell = (x[1] - x[0]) * (y[1] - y[0])
+    assert (density.sum(axis=(1, 2)) * cell) == pytest.approx(np.ones(5), abs=1e-9)
+    assert np.all(density[:, mask] == 0) and mask.dtype == bool and mask.any()
+    assert np.hypot(velocity[:, 0], velocity[:, 1]).max() <= 1000 / 3600 * 1.01   # 1 km/h in m/s
+    summary = json.loads((out / 'plan.json').read_text())
+    for key in ('J', 'cost_terms', 'iterations', 'grad_norm', 'runtime_s', 'peak_memory_mb', 'method'):
+        assert key in summary
+    assert sum(summary['cost_terms'].values()) == pytest.approx(summary['J'])
+    assert summary['J'] < summary['J_initial']
+    assert 'J = ' in stdout and 'wrote' in stdout
+
+
+def test_score_static_and_series(tmp_path, small_plan):
+    scenario = small_plan[0]
+    rng = np.random.default_rng(0)
+    near_goal = rng.normal([8000, 8000], 600, size=(24, 2))
+    far = rng.normal([2000, 2000], 600, size=(24, 2))
+    scores = {}
+    for name, pos in (('near', near_goal), ('far', far)):
+        np.save(tmp_path / f'{name}.npy', pos)
+        result = _cli('score', str(scenario), '--positions', str(tmp_path / f'{name}.npy'),
+                      '--out', str(tmp_path / f'{name}.json'))
+        assert result.returncode == 0, result.stderr
+        scores[name] = json.loads((tmp_path / f'{name}.json').read_text())
+    assert scores['near']['kl_goal'] < scores['far']['kl_goal']
+    assert scores['near']['agents'] == 24
+    series = np.linspace(far, near_goal, 9)
+    np.save(tmp_path / 'series.npy', series)
+    result = _cli('score', str(scenario), '--positions', str(tmp_path / 'series.npy'))
+    assert result.returncode == 0, result.stderr
+    assert json.loads(result.stdout)['kl_goal'] == pytest.approx(scores['near']['kl_goal'], rel=1e-6)
+    np.save(tmp_path / 'bad.npy', np.zeros((3, 3)))
+    bad = _cli('score', str(scenario), '--positions', str(tmp_path / 'bad.npy'))
+    assert bad.returncode == 1 and 'positions' in bad.stderr
