@@ -5,11 +5,10 @@ import signal
 import subprocess
 import time
 
-import numpy as np
 import pytest
 
 from doc_planner.procs import ros2_run_command
-from tests.conftest import DOMAIN_ID, ROOT, processes_referring_to, write_scenario
+from tests.conftest import DOMAIN_ID, processes_referring_to, write_scenario
 
 pytestmark = [pytest.mark.ros, pytest.mark.scenario]
 

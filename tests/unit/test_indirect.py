@@ -139,3 +139,24 @@ def test_optimality_check_detects_a_non_optimum_and_respects_bounds():
     report = check_optimality(None, off_optimum, quadratic, n_directions=10, step=0.1, rng=1, bounds=bounds)
     assert report['passed'] and report['projected_grad_norm'] == 0.0
     np.testing.assert_allclose(projected_gradient(np.zeros(2), np.array([-2.0, 3.0]), [(None, 0.0)] * 2), [0.0, 3.0])
+
+
+def test_coverage_objective_through_the_indirect_method():
+    """Ch. 8's objective (−w_s·P_s + energy) through the adjoint method: the plan moves the sensors
+    onto the targets' tracks (P_s measured by the same TrackCoverage the term uses, before/after)."""
+    from doc_planner.coverage import CoverageTerm
+    from doc_planner.costs import EnergyTerm
+    from doc_planner.gmm import gmm_density
+    grid = Grid(0.0, 8.0, 0.0, 8.0, 16, 16)
+    times = np.linspace(0.0, 10.0, 6)
+    coverage = CoverageTerm(grid, times, ([1.0], [[2.0, 2.0]], [np.eye(2) * 0.5]), [[0.0, 0.6]], 0.2, 0.5, 20, 2,
+                            subcells=2)
+    p0 = gmm_density(grid.centres(), [1.0], [[5.5, 5.5]], [np.eye(2)]).reshape(grid.shape)
+    p0 /= grid.integrate(p0)
+    problem = DOCProblem(grid, times, p0, [coverage, EnergyTerm(grid.cell_area, (1.0, 1.0), 0.1)], 0.5)
+    res = solve_indirect(problem, basis_size=4, max_iter=60)
+    planned = coverage.coverage.probability_series(res.density)[1:].mean()
+    static = coverage.coverage.probability_series(p0)[1:].mean()
+    assert planned > static + 0.2, (planned, static)
+    assert res.J < res.extra['J_initial'] and res.terms['coverage'] < 0
+    assert np.sqrt((res.velocity ** 2).sum(1)).max() <= 0.5 * (1 + 1e-9)

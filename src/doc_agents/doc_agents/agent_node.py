@@ -16,11 +16,11 @@ was sent out of range. Malformed messages are counted and dropped; the node keep
 from __future__ import annotations
 
 import numpy as np
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
 from doc_msgs_py import topics
+from doc_msgs_py.runtime import spin_nodes
 from doc_msgs_py.codecs import (AgentState, DecodeError, KernelMessage, KeyValueReport, decode_clock,
                                 decode_kernel_message, decode_plan, encode_agent_state,
                                 encode_kernel_message, encode_report)
@@ -161,19 +161,7 @@ class AgentNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = AgentNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        try:
-            node.publish_stats()
-        except Exception:  # the context may already be shut down
-            pass
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin_nodes(AgentNode, args, before_destroy=lambda node: node.publish_stats())
 
 
 if __name__ == '__main__':

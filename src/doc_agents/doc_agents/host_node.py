@@ -13,13 +13,13 @@ from __future__ import annotations
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+from doc_msgs_py.runtime import spin_nodes
 
 from .agent_node import AgentNode
 
 
-def main(args=None):
-    rclpy.init(args=args)
+def hosted_nodes() -> list:
     host = rclpy.create_node('agent_host')
     host.declare_parameter('first_robot_id', 0, ParameterDescriptor(description='id of the first hosted robot'))
     host.declare_parameter('count', 1, ParameterDescriptor(description='number of hosted robots'))
@@ -27,24 +27,13 @@ def main(args=None):
     count = host.get_parameter('count').value
     if first < 0 or count < 1:
         raise SystemExit(f'agent_host: need first_robot_id >= 0 and count >= 1, got {first}, {count}')
-    nodes = [AgentNode(robot_id=i) for i in range(first, first + count)]
     host.get_logger().info(f'hosting robots {first}..{first + count - 1}')
-    executor = SingleThreadedExecutor()
-    for node in [host, *nodes]:
-        executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        for node in nodes:
-            try:
-                node.publish_stats()
-            except Exception:  # the context may already be shut down
-                pass
-            node.destroy_node()
-        host.destroy_node()
-        rclpy.try_shutdown()
+    return [host, *(AgentNode(robot_id=i) for i in range(first, first + count))]
+
+
+def main(args=None):
+    spin_nodes(hosted_nodes, args,
+               before_destroy=lambda node: node.publish_stats() if isinstance(node, AgentNode) else None)
 
 
 if __name__ == '__main__':

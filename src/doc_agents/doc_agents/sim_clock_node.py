@@ -14,18 +14,16 @@ set. Until the run starts, t = 0 is re-published so late agents learn the time a
 """
 from __future__ import annotations
 
-import fnmatch
 import time
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
 from doc_agents.lockstep import LockstepBarrier
 from doc_msgs_py import topics
+from doc_msgs_py.runtime import spin_nodes
 from doc_msgs_py.codecs import DecodeError, decode_agent_state, encode_clock
 
-STATE_PATTERN = topics.AGENT_STATE.name.replace('{robot_id}', '*')
 DISCOVERY_PERIOD_S = 0.5
 STALE_CHECK_PERIOD_S = 0.1
 
@@ -82,11 +80,9 @@ class SimClockNode(Node):
         return float(tick), float(horizon), mode, float(rtf), float(stale)
 
     def _discover(self) -> None:
-        for name, _types in self.get_topic_names_and_types():
-            if name not in self._subscribed and fnmatch.fnmatch(name, STATE_PATTERN):
-                self._subscribed.add(name)
-                self.create_subscription(topics.AGENT_STATE.msg_type, name,
-                                         lambda msg, key=name: self._on_state(key, msg), topics.AGENT_STATE.qos)
+        for name in topics.AGENT_STATE.new_topics(self, self._subscribed):
+            self.create_subscription(topics.AGENT_STATE.msg_type, name,
+                                     lambda msg, key=name: self._on_state(key, msg), topics.AGENT_STATE.qos)
 
     def _on_state(self, key: str, msg) -> None:
         try:
@@ -131,15 +127,7 @@ class SimClockNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = SimClockNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin_nodes(SimClockNode, args)
 
 
 if __name__ == '__main__':

@@ -5,6 +5,8 @@ else spells a topic name or builds a QoS profile. Units on every topic are SI (R
 """
 from __future__ import annotations
 
+import fnmatch
+import re
 from dataclasses import dataclass
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -40,6 +42,17 @@ class TopicSpec:
 
     def resolve(self, **fields) -> str:
         return self.name.format(**fields)
+
+    def matches(self, topic: str) -> bool:
+        """Does a concrete topic name belong to this (possibly templated) spec?"""
+        return fnmatch.fnmatchcase(topic, re.sub(r'\{[a-z_]+\}', '*', self.name))
+
+    def new_topics(self, node, known: set) -> list:
+        """Topics of this spec on the node's graph that are not in ``known`` (which is updated)."""
+        found = sorted(name for name, _ in node.get_topic_names_and_types()
+                       if name not in known and self.matches(name))
+        known.update(found)
+        return found
 
     @property
     def type_name(self) -> str:

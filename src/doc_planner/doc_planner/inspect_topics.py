@@ -6,7 +6,6 @@ On an apt install of Jazzy, `ros2 topic list/echo/hz` work on the same topics.
 """
 from __future__ import annotations
 
-import fnmatch
 import json
 import time
 
@@ -20,11 +19,7 @@ GRAPH_SETTLE_S = 1.0
 
 
 def _spec_for(name: str):
-    for spec in topics.ALL_TOPICS:
-        pattern = spec.name.replace('{robot_id}', '*').replace('{cx}', '*').replace('{cy}', '*')
-        if fnmatch.fnmatch(name, pattern):
-            return spec
-    return None
+    return next((spec for spec in topics.ALL_TOPICS if spec.matches(name)), None)
 
 
 def summarize(spec, msg) -> dict:

@@ -15,22 +15,20 @@ writes the report and publishes a last score whose message is 'final'.
 """
 from __future__ import annotations
 
-import fnmatch
 import json
 import time
 from collections import deque
 from pathlib import Path
 
 import numpy as np
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
 from doc_msgs_py import topics
+from doc_msgs_py.runtime import spin_nodes
 from doc_msgs_py.codecs import (DecodeError, KeyValueReport, decode_agent_state, decode_clock, decode_plan,
                                 decode_report, encode_report)
 
-STATE_PATTERN = topics.AGENT_STATE.name.replace('{robot_id}', '*')
 LOST_AFTER_TICKS = 2
 STATES_KEPT = 16
 
@@ -73,11 +71,9 @@ class MonitorNode(Node):
 
     # ---------------------------------------------------------------- inputs
     def _discover(self) -> None:
-        for name, _ in self.get_topic_names_and_types():
-            if name not in self._subscribed and fnmatch.fnmatch(name, STATE_PATTERN):
-                self._subscribed.add(name)
-                self.create_subscription(topics.AGENT_STATE.msg_type, name,
-                                         lambda m, key=name: self._on_state(key, m), topics.AGENT_STATE.qos)
+        for name in topics.AGENT_STATE.new_topics(self, self._subscribed):
+            self.create_subscription(topics.AGENT_STATE.msg_type, name,
+                                     lambda m, key=name: self._on_state(key, m), topics.AGENT_STATE.qos)
 
     def _on_state(self, key, msg) -> None:
         try:
@@ -228,15 +224,7 @@ def _stack_ragged(rows) -> np.ndarray:
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = MonitorNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin_nodes(MonitorNode, args)
 
 
 if __name__ == '__main__':

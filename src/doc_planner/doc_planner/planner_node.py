@@ -18,11 +18,11 @@ import threading
 import time
 
 import numpy as np
-import rclpy
 from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor
 
 from doc_msgs_py import topics
+from doc_msgs_py.runtime import spin_nodes
 from doc_msgs_py.codecs import (KeyValueReport, decode_clock, encode_plan, encode_plan_frame_grid,
                                 encode_report)
 from doc_planner.plan_io import arrays_to_density_plan, load_plan_arrays, save_plan
@@ -103,15 +103,7 @@ class PlannerNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = PlannerNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin_nodes(PlannerNode, args)
 
 
 if __name__ == '__main__':

@@ -7,7 +7,6 @@ Gossip traffic is left out unless asked for (it dominates the volume).
 """
 from __future__ import annotations
 
-import fnmatch
 from pathlib import Path
 
 from doc_msgs_py import topics
@@ -30,6 +29,7 @@ class McapRecorder:
         self._typestore = get_typestore(Stores.ROS2_JAZZY)
         self._schemas: dict = {}
         self._channels: dict = {}
+        self._seen: set = set()
         self.counts: dict = {}
         self._patterns = [s for s in topics.ALL_TOPICS if '{' in s.name and
                           (include_gossip or s is not topics.GOSSIP_CELL)]
@@ -54,13 +54,9 @@ class McapRecorder:
                                       spec.qos, raw=True)
 
     def _discover(self) -> None:
-        for name, _ in self.node.get_topic_names_and_types():
-            if name in self._channels:
-                continue
-            for spec in self._patterns:
-                pattern = spec.name.replace('{robot_id}', '*').replace('{cx}', '*').replace('{cy}', '*')
-                if fnmatch.fnmatch(name, pattern):
-                    self._subscribe(name, spec)
+        for spec in self._patterns:
+            for name in spec.new_topics(self.node, self._seen):
+                self._subscribe(name, spec)
 
     def _write(self, name: str, data: bytes) -> None:
         now = self.node.get_clock().now().nanoseconds
