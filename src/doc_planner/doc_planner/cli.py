@@ -27,7 +27,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser('validate', help='check a scenario file and exit (0 valid, 2 invalid)')
     p.add_argument('scenario')
     p.set_defaults(func=_cmd_validate)
-    from doc_planner import inspect_topics, plan_cli, run_cli, score_cli
+    from doc_planner import compare_cli, inspect_topics, plan_cli, run_cli, score_cli
+    compare_cli.add_parser(sub)
     plan_cli.add_parser(sub)
     run_cli.add_parser(sub)
     score_cli.add_parser(sub)

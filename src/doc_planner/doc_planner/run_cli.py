@@ -193,19 +193,25 @@ class Launcher:
         return report
 
     def _progress(self, done, horizon: float, timeout: float) -> None:
+        """tqdm bar in sim time on a terminal; otherwise a line every 10 % of the horizon (logs, CI)."""
         bar = None
         if sys.stderr.isatty():
             from tqdm import tqdm
             bar = tqdm(total=horizon, unit='sim s', desc='sim', bar_format='{l_bar}{bar}| {n:.0f}/{total:.0f} s {postfix}')
+        next_line = [0.1]
+
+        def live() -> str:
+            v = self.watcher.score.values if self.watcher.score is not None else {}
+            return (f'KL {v.get("kl_goal", float("nan")):.3g}  cov {v.get("coverage", float("nan")):.3g}  '
+                    f'agents {int(v.get("agents_heard", 0))}')
 
         def tick():
             if bar is not None:
                 bar.update(self.watcher.clock - bar.n)
-                if self.watcher.score is not None:
-                    v = self.watcher.score.values
-                    bar.set_postfix_str(f'KL {v.get("kl_goal", float("nan")):.3g}  '
-                                        f'cov {v.get("coverage", float("nan")):.3g}  '
-                                        f'agents {int(v.get("agents_heard", 0))}')
+                bar.set_postfix_str(live())
+            elif self.watcher.clock >= next_line[0] * horizon:
+                print(f'  t = {self.watcher.clock:.0f} / {horizon:.0f} s  {live()}', flush=True)
+                next_line[0] += 0.1
             return done()
         try:
             self.wait(tick, timeout, 'the end of the horizon')
@@ -226,12 +232,13 @@ def print_score_table(report: dict) -> None:
             ('KL(p_hat||g) initial', report.get('kl_goal_initial')), ('KL(p_hat||g) final', report.get('kl_goal_final')),
             ('KL(p_hat||p*) mean', report.get('kl_plan_mean')), ('cost J', report.get('cost_J')),
             ('coverage P_s mean', report.get('coverage_mean')),
-            ('track detections', f'{report.get("track_detections")} / {report.get("track_targets")}'),
+            ('track detections', f'{report.get("track_detections")} / {report.get("track_targets")}'
+                                 if report.get('track_targets') else None),
             ('obstacle violations', report.get('obstacle_violations')), ('agents lost', report.get('agents_lost')),
             ('sim time s', report.get('sim_time_s')), ('wall time s', report.get('wall_time_s'))]
     width = max(len(k) for k, _ in rows)
     for key, value in rows:
-        text = f'{value:.4g}' if isinstance(value, float) else str(value)
+        text = 'n/a' if value is None else f'{value:.4g}' if isinstance(value, float) else str(value)
         print(f'  {key:<{width}}  {text}')
 
 
