@@ -54,9 +54,9 @@ control:
   attraction: functional                      # beyond the paper, as quickstart: the law as printed let agents disperse (KL ratio 0.61 vs 0.20 on quickstart)
   support_pull: 1.0                           # beyond the paper, as quickstart (0 = the paper)
 planner:
-  method: direct                              # seed 8.3: GMM with z = 6 components (the direct method of 6.1)
-  components: 6                               # seed 8.3: z = 6
-  basis: 6                                    # chosen: 6 x 6 hat functions if run with --method indirect
+  method: indirect                            # chosen: the seed's direct method (z = 6 GMM) found no iterate within the speed bound after its first here (measured: J -0.10, sensors left at p0, 817 s); indirect: J -4.37 in 145 s. --method direct runs the seed's method
+  components: 6                               # seed 8.3: z = 6 for --method direct
+  basis: 6                                    # chosen: 6 x 6 hat functions (3.2 km spacing), measured above
   max_iter: 200                               # chosen: iteration cap
 sim: {mode: lockstep, stale_timeout: 10.0}    # chosen: deterministic lockstep; 10 s wall before an agent is stale
 seed: 1                                       # chosen: RNG seed for sampling p0 and the Monte Carlo tracks
