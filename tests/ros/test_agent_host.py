@@ -21,9 +21,13 @@ def test_host_runs_each_robot_as_its_own_node(tmp_path, processes, ros_node):
                                      topics.AGENT_STATE.qos)
     host = processes('host', ros2_run_command('doc_agents', 'agent_host', ros_args=[
         '-p', 'first_robot_id:=1', '-p', 'count:=3', '-p', f'scenario:={path}']))
+    # Static robots tick in milliseconds: start the clock only once this node has discovered their
+    # state publishers, or the volatile states of the whole run may pass before we are matched.
+    assert spin_until(ros_node, lambda: all(ros_node.count_publishers(topics.AGENT_STATE.resolve(robot_id=i)) == 1
+                                            for i in (1, 2, 3)), timeout=60), host.log_tail()
     processes('sim_clock', ros2_run_command('doc_agents', 'sim_clock', ros_args=[
-        '-p', f'scenario:={path}', '-p', 'expected_agents:=3', '-p', 'horizon:=450.0']))
-    assert spin_until(ros_node, lambda: all(states.get(i) and states[i][-1].stamp >= 450.0 for i in (1, 2, 3)),
+        '-p', f'scenario:={path}', '-p', 'expected_agents:=3', '-p', 'horizon:=1800.0']))
+    assert spin_until(ros_node, lambda: all(states.get(i) and states[i][-1].stamp >= 1800.0 for i in (1, 2, 3)),
                       timeout=120), host.log_tail()
     assert 0 not in states                               # only the hosted ids 1..3
     names = {(ns, name) for name, ns in ros_node.get_node_names_and_namespaces()}

@@ -63,6 +63,10 @@ def test_ten_agents_gossip_and_follow_the_plan(tmp_path, processes, ros_node):
     agents = [processes(f'agent_{i}', ros2_run_command('doc_agents', 'agent', ros_args=[
         '-r', f'__ns:=/robot_{i}', '-p', f'robot_id:={i}', '-p', f'scenario:={scenario}', '-p', 'stats_period:=5']))
         for i in range(N)]
+    # Start the clock once this node has discovered every state publisher (volatile QoS: a state
+    # published before we are matched is not delivered to us).
+    assert spin_until(ros_node, lambda: all(ros_node.count_publishers(topics.AGENT_STATE.resolve(robot_id=i)) == 1
+                                            for i in range(N)), timeout=120), agents[0].log_tail()
     clock_proc = processes('sim_clock', ros2_run_command('doc_agents', 'sim_clock', ros_args=[
         '-p', f'scenario:={scenario}', '-p', f'expected_agents:={N}']))
     horizon = 3600.0
