@@ -84,7 +84,9 @@ def test_killed_agent_is_reported_lost_and_run_completes(tmp_path):
             os.killpg(launcher.pid, signal.SIGKILL)
     assert launcher.returncode == 0, output[-3000:]
     report = json.loads((out / 'report.json').read_text())
-    assert report['agents_lost'] == 1 and report['agents_lost_names'] == ['/robot_3/state']
+    # Killed after the start: lost by name; killed before the monitor heard it: never heard. Either way, one.
+    assert report['agents_lost'] == 1
+    assert report['agents_lost_names'] == ['/robot_3/state'] or report['agents_never_heard'] == 1
     assert 'agent_3' in report['agent_processes_lost']
     assert processes_referring_to(out) == []
 

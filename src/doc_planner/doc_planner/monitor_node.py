@@ -58,6 +58,7 @@ class MonitorNode(Node):
                        'agent_stats_malformed': 0}
         self.agent_stats: dict = {}
         self.started_wall = None
+        self.first_clock = None           # wall time of the first /clock message
         self.final_wait_started = None
         self.done = False
         self._score_pub = self.create_publisher(topics.SCORE.msg_type, topics.SCORE.name, topics.SCORE.qos)
@@ -109,6 +110,8 @@ class MonitorNode(Node):
 
     def _on_clock(self, msg) -> None:
         t = decode_clock(msg)
+        if self.first_clock is None:
+            self.first_clock = time.monotonic()
         if t > self.latest_clock or (t == 0.0 and not self.pending and self.scored_until < 0):
             self.latest_clock = max(t, self.latest_clock)
             if t > self.scored_until and t not in self.pending:
@@ -122,8 +125,16 @@ class MonitorNode(Node):
                 return state
         return None
 
+    def _waiting_for_roster(self) -> bool:
+        """Before the first score, wait (at most sim.stale_timeout s) until every expected robot is heard."""
+        if self.scored_until >= 0 or len(self.states) >= self.get_parameter('expected_agents').value:
+            return False
+        return self.first_clock is None or time.monotonic() - self.first_clock < self.scenario.sim.stale_timeout
+
     def _score_ready(self) -> None:
         while self.pending and not self.done:
+            if self._waiting_for_roster():
+                return
             t = self.pending[0]
             for key, history in self.states.items():
                 # The clock could only move two ticks past t without this robot's report of t if the
@@ -160,6 +171,7 @@ class MonitorNode(Node):
 
     def _final_timeout(self) -> None:
         """At the horizon, robots that never report the last tick are lost after sim.stale_timeout."""
+        self._score_ready()           # also ends the wait for the roster once it times out
         if self.done or not self.pending or self.pending[0] < self.horizon - 1e-6:
             self.final_wait_started = None
             return
@@ -199,7 +211,10 @@ class MonitorNode(Node):
             'lagrangian': {str(sc.problem.times[k]): v[0] for k, v in sorted(sc.frame_lagrangian.items())},
             'coverage_mean': float(-np.mean(coverage) / w_s) if coverage else None,
             'track_detections': int(detected), 'track_targets': int(total),
-            'obstacle_violations': int(sc.violations), 'agents_lost': len(self.lost),
+            'obstacle_violations': int(sc.violations),
+            # lost: stopped reporting; never heard: started by the launcher but no state ever arrived
+            'agents_lost': len(self.lost) + max(0, self.get_parameter('expected_agents').value - len(self.states)),
+            'agents_never_heard': max(0, self.get_parameter('expected_agents').value - len(self.states)),
             'agents_lost_names': sorted(self.lost), 'messages': messages,
             'kernels_known_min': min(known) if known else None,
         }
