@@ -55,14 +55,14 @@ class SwarmScorer:
                                         self.plan.density * self.L ** 2, version=self.plan.version)
 
     # ---------------------------------------------------------------- per tick
-    def density(self, xy: np.ndarray) -> np.ndarray:
-        """℘̂ on the grid from positions in scenario units, renormalised on W (kernels leak at walls)."""
-        p, _ = kde_on_grid(self.grid.x, self.grid.y, xy, self.bandwidth)
-        return p / self.grid.integrate(p)
-
-    def velocity_field(self, xy: np.ndarray, velocity: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """û (2, ny, nx): Σ_i K(x − x_i) v_i / Σ_i K(x − x_i)."""
+    def density(self, xy: np.ndarray) -> tuple:
+        """℘̂ on the grid from positions in scenario units, renormalised on W (kernels leak at walls),
+        and the raw KDE before renormalisation (the weights of the velocity average)."""
         raw, _ = kde_on_grid(self.grid.x, self.grid.y, xy, self.bandwidth)
+        return raw / self.grid.integrate(raw), raw
+
+    def velocity_field(self, xy: np.ndarray, velocity: np.ndarray, raw: np.ndarray) -> np.ndarray:
+        """û (2, ny, nx): Σ_i K(x − x_i) v_i / Σ_i K(x − x_i); ``raw`` is the unnormalised KDE."""
         u = np.zeros((2,) + self.grid.shape)
         for axis in range(2):
             weighted, _ = kde_on_grid(self.grid.x, self.grid.y, xy, self.bandwidth, values=velocity[:, axis])
@@ -80,7 +80,7 @@ class SwarmScorer:
         present = np.isfinite(positions_m).all(axis=1)
         xy = np.asarray(positions_m, float)[present] / self.L
         theta, speed_ms = np.asarray(theta, float)[present], np.asarray(speed_ms, float)[present]
-        p = self.density(xy)
+        p, raw = self.density(xy)
         out = {'t': float(t_s), 'agents_heard': float(xy.shape[0])}
         if self.goal is not None:
             out['kl_goal'] = float(kl_divergence(p, self.goal.g, self.grid.cell_area, self.goal.floor))
@@ -97,7 +97,7 @@ class SwarmScorer:
         k = self._frame_index(t_s / self.T)
         if k is not None:
             v = np.asarray(speed_ms, float)[:, None] * np.column_stack([np.cos(theta), np.sin(theta)]) * self.T / self.L
-            u = self.velocity_field(xy, v, p)
+            u = self.velocity_field(xy, v, raw)
             L_k, per_term, _, _ = lagrangian(self.problem.terms, k, p, u)
             self.frame_lagrangian[k] = (L_k, per_term)
             out['lagrangian'] = L_k
