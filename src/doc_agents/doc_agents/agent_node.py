@@ -42,7 +42,10 @@ def shared_setup(scenario_name: str, policy: str, variant: str) -> SwarmSetup:
 
 
 class AgentNode(Node):
-    def __init__(self, robot_id: int | None = None, **node_kwargs):
+    """``own_clock=False``: the node does not subscribe to /clock; its host steps it
+    (:func:`doc_agents.host_node.HostClock`), batching the control of all hosted robots."""
+
+    def __init__(self, robot_id: int | None = None, own_clock: bool = True, **node_kwargs):
         name_space = {} if robot_id is None else {'namespace': f'/robot_{robot_id}'}
         super().__init__('agent', **name_space, **node_kwargs)
         d = lambda text: ParameterDescriptor(description=text)  # noqa: E731
@@ -72,9 +75,10 @@ class AgentNode(Node):
         self._stats_pub = self.create_publisher(topics.AGENT_STATS.msg_type, topics.AGENT_STATS.name,
                                                 topics.AGENT_STATS.qos)
         self.create_subscription(topics.PLAN.msg_type, topics.PLAN.name, self._on_plan, topics.PLAN.qos)
-        self.create_subscription(topics.CLOCK.msg_type, topics.CLOCK.name, self._on_clock, topics.CLOCK.qos)
+        if own_clock:
+            self.create_subscription(topics.CLOCK.msg_type, topics.CLOCK.name, self._on_clock, topics.CLOCK.qos)
         self._update_cells()
-        self._publish_state()
+        self.publish_state()
 
     # ---------------------------------------------------------------- topics of the neighbourhood
     def _position_si(self) -> np.ndarray:
@@ -132,19 +136,22 @@ class AgentNode(Node):
     def _on_clock(self, msg) -> None:
         t = decode_clock(msg)
         if t > self.t:
-            T = self.setup.T
             heading = self.core.pose[2]
-            self.core.step(self.t / T, (t - self.t) / T)
-            self._turn_rate = float(wrap_angle(self.core.pose[2] - heading)) / (t - self.t)
-            self.t = t
-            self.ticks += 1
-            self._update_cells()
-            self._send(self.core.outgoing(t / T))
-            if self.ticks % self.get_parameter('stats_period').value == 0:
-                self.publish_stats()
-        self._publish_state()     # a repeated time (the start announcement) is answered too
+            self.core.step(self.t / self.setup.T, (t - self.t) / self.setup.T)
+            self.finish_tick(t, heading)
+        self.publish_state()     # a repeated time (the start announcement) is answered too
 
-    def _publish_state(self) -> None:
+    def finish_tick(self, t: float, heading_before: float) -> None:
+        """After the core was stepped to ``t`` (s): turn rate, neighbourhood topics, gossip, stats."""
+        self._turn_rate = float(wrap_angle(self.core.pose[2] - heading_before)) / (t - self.t)
+        self.t = t
+        self.ticks += 1
+        self._update_cells()
+        self._send(self.core.outgoing(t / self.setup.T))
+        if self.ticks % self.get_parameter('stats_period').value == 0:
+            self.publish_stats()
+
+    def publish_state(self) -> None:
         x, y, theta = self.core.pose
         speed = float(np.hypot(*self.core.velocity)) * self.setup.L / self.setup.T
         omega = self._turn_rate

@@ -7,16 +7,40 @@ first_robot_id : int   id of the first hosted robot
 count : int            number of robots hosted (ids first_robot_id .. first_robot_id + count - 1)
 
 Every other parameter (scenario, policy, gossip_variant, ...) is given on the command line as for
-`agent` and applies to each hosted agent node; each robot stays its own node, /robot_<i>/agent.
+`agent` and applies to each hosted agent node; each robot stays its own node, /robot_<i>/agent,
+with its own kernel set, gossip and state topic. Only the clock is the host's: per tick it steps
+all its robots in one vectorised call (:func:`doc_agents.core.step_cores`, each robot with its own
+KDE) instead of one call per robot — the control substeps are what costs CPU at scale.
 """
 from __future__ import annotations
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 
+from doc_msgs_py import topics
+from doc_msgs_py.codecs import decode_clock
 from doc_msgs_py.runtime import spin_nodes
 
 from .agent_node import AgentNode
+from .core import step_cores
+
+
+def step_together(agents: list, t: float) -> None:
+    """Step every agent behind ``t`` (s) to ``t``: one :func:`step_cores` per group sharing a start
+    time and a plan (robots whose plan has not arrived yet form their own group), then each finishes
+    its tick (gossip, topics) and every agent answers with its state."""
+    due = [a for a in agents if t > a.t]
+    groups: dict = {}
+    for a in due:
+        groups.setdefault((a.t, id(a.core.plan)), []).append(a)
+    for (t_start, _), members in groups.items():
+        headings = [a.core.pose[2] for a in members]
+        T = members[0].setup.T
+        step_cores([a.core for a in members], t_start / T, (t - t_start) / T)
+        for a, heading in zip(members, headings):
+            a.finish_tick(t, heading)
+    for a in agents:
+        a.publish_state()          # a repeated time (the start announcement) is answered too
 
 
 def hosted_nodes() -> list:
@@ -27,8 +51,11 @@ def hosted_nodes() -> list:
     count = host.get_parameter('count').value
     if first < 0 or count < 1:
         raise SystemExit(f'agent_host: need first_robot_id >= 0 and count >= 1, got {first}, {count}')
-    host.get_logger().info(f'hosting robots {first}..{first + count - 1}')
-    return [host, *(AgentNode(robot_id=i) for i in range(first, first + count))]
+    agents = [AgentNode(robot_id=i, own_clock=False) for i in range(first, first + count)]
+    host.create_subscription(topics.CLOCK.msg_type, topics.CLOCK.name,
+                             lambda msg: step_together(agents, decode_clock(msg)), topics.CLOCK.qos)
+    host.get_logger().info(f'hosting robots {first}..{first + count - 1}, stepped together')
+    return [host, *agents]
 
 
 def main(args=None):

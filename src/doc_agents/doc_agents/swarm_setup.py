@@ -6,7 +6,7 @@ and baseline goal assignments agree across the swarm without a server; robot i t
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -31,6 +31,7 @@ class SwarmSetup:
     obstacles: tuple
     L: float                 # metres per scenario length unit
     T: float                 # seconds per scenario time unit
+    _plans: dict = field(default_factory=dict, repr=False, compare=False)   # version → PlanField
 
     def drift(self):
         """Currents ν(q) in scenario units, or None."""
@@ -48,9 +49,12 @@ class SwarmSetup:
                          rng=seeded_rng(self.scenario.seed, f'agent/{robot_id}'), drift=self.drift())
 
     def plan_field(self, plan) -> PlanField:
-        """A decoded DensityPlan (SI) as a PlanField in scenario units."""
-        return PlanField(plan.times / self.T, plan.x / self.L, plan.y / self.L, plan.density * self.L ** 2,
-                         version=plan.version)
+        """A decoded DensityPlan (SI) as a PlanField in scenario units. One object per plan version,
+        so the agents of one host share it (and are stepped together, :func:`core.step_cores`)."""
+        if plan.version not in self._plans:
+            self._plans[plan.version] = PlanField(plan.times / self.T, plan.x / self.L, plan.y / self.L,
+                                                  plan.density * self.L ** 2, version=plan.version)
+        return self._plans[plan.version]
 
     # SI (wire) ↔ scenario units (core) for kernel rows ⟨id, stamp, x, y, θ, v⟩
     def rows_to_core(self, rows: np.ndarray) -> np.ndarray:

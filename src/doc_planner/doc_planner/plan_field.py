@@ -52,6 +52,7 @@ class PlanField:
     version: int = 0
     max_density: float = field(init=False)
     _steps: tuple = field(init=False, repr=False, compare=False)
+    _derived: dict = field(init=False, repr=False, compare=False)   # memo of smoothed/support fields
 
     def __post_init__(self):
         set_ = object.__setattr__
@@ -70,6 +71,7 @@ class PlanField:
             raise ValueError('plan density must be finite')
         set_(self, 'max_density', float(self.density.max()))
         set_(self, '_steps', (_uniform_step(self.x), _uniform_step(self.y)))
+        set_(self, '_derived', {})
 
     @classmethod
     def from_npz(cls, path, version: int = 0) -> 'PlanField':
@@ -85,9 +87,13 @@ class PlanField:
         """
         if None in self._steps:
             raise ValueError('smoothing needs a uniformly spaced plan grid')
-        sigma = (0.0, bandwidth / self._steps[1], bandwidth / self._steps[0])
-        return PlanField(self.times, self.x, self.y, gaussian_filter(self.density, sigma, mode='constant'),
-                         version=self.version)
+        key = ('smoothed', float(bandwidth))      # agents of one host share the plan: filter once
+        if key not in self._derived:
+            sigma = (0.0, bandwidth / self._steps[1], bandwidth / self._steps[0])
+            self._derived[key] = PlanField(self.times, self.x, self.y,
+                                           gaussian_filter(self.density, sigma, mode='constant'),
+                                           version=self.version)
+        return self._derived[key]
 
     def support_distance(self, fraction: float = 0.01) -> 'PlanField':
         """Per frame, the distance from each cell centre to the plan's support (cells holding at least
@@ -99,11 +105,15 @@ class PlanField:
         """
         if None in self._steps:
             raise ValueError('the support distance needs a uniformly spaced plan grid')
+        key = ('support', float(fraction))
+        if key in self._derived:
+            return self._derived[key]
         peak = self.density.max(axis=(1, 2), keepdims=True)
         outside = self.density < fraction * peak
         dist = np.stack([distance_transform_edt(frame, sampling=(self._steps[1], self._steps[0]))
                          for frame in outside])
-        return PlanField(self.times, self.x, self.y, dist, version=self.version)
+        self._derived[key] = PlanField(self.times, self.x, self.y, dist, version=self.version)
+        return self._derived[key]
 
     def _time_weights(self, t):
         """Frame index k and weight a of frame k + 1 for time(s) ``t`` (clamped to the plan)."""
