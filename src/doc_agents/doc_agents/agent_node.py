@@ -6,6 +6,7 @@ robot_id : int         this robot's id (row of the seeded initial poses; the id 
 scenario : str         scenario file or shipped name (dynamics, radio, control, seed)
 policy : str           'doc' | 'sgd' | 'assignment' | 'uniform' | 'grid' | 'random' | '' (scenario's)
 gossip_variant : str   'push_pull' (the paper's protocol) | 'overhear' | 'exchange_only'
+goal_density : str     sgd/assignment on a coverage scenario: goal_density.npz (`doc-swarm plan --static-goal`)
 stats_period : int     ticks between /doc/agent_stats reports
 
 Per /clock tick t: integrate from the previous tick to t in control_dt steps (steering down the
@@ -32,12 +33,14 @@ from .swarm_setup import SwarmSetup, swarm_setup
 _SETUPS: dict = {}
 
 
-def shared_setup(scenario_name: str, policy: str, variant: str) -> SwarmSetup:
-    """One SwarmSetup per process and (scenario, policy, variant): a host's agents share it."""
-    key = (scenario_name, policy, variant)
+def shared_setup(scenario_name: str, policy: str, variant: str, goal_density: str = '') -> SwarmSetup:
+    """One SwarmSetup per process and parameter set: a host's agents share it."""
+    key = (scenario_name, policy, variant, goal_density)
     if key not in _SETUPS:
         from doc_planner.scenario_files import load_named_scenario
-        _SETUPS[key] = swarm_setup(load_named_scenario(scenario_name), policy or None, variant)
+        from doc_planner.static_goal import load_goal_density
+        goal = load_goal_density(goal_density) if goal_density else None
+        _SETUPS[key] = swarm_setup(load_named_scenario(scenario_name), policy or None, variant, goal)
     return _SETUPS[key]
 
 
@@ -54,11 +57,12 @@ class AgentNode(Node):
         self.declare_parameter('policy', '', d("policy ('' : the scenario's)"))
         self.declare_parameter('gossip_variant', 'push_pull', d('push_pull | overhear | exchange_only'))
         self.declare_parameter('stats_period', 10, d('ticks between /doc/agent_stats reports'))
+        self.declare_parameter('goal_density', '', d('sgd/assignment goal density file (coverage scenarios)'))
         self.robot_id = self.get_parameter('robot_id').value if robot_id is None else robot_id
         if self.robot_id < 0:
             raise ValueError("parameter 'robot_id' (>= 0) is required")
-        self.setup = shared_setup(self.get_parameter('scenario').value, self.get_parameter('policy').value,
-                                  self.get_parameter('gossip_variant').value)
+        self.setup = shared_setup(*(self.get_parameter(name).value for name in
+                                    ('scenario', 'policy', 'gossip_variant', 'goal_density')))
         self.core = self.setup.make_core(self.robot_id)
         self.t = 0.0
         self._turn_rate = 0.0      # rad/s, mean over the last tick

@@ -72,7 +72,25 @@ class SwarmSetup:
         return out
 
 
-def swarm_setup(scenario: Scenario, policy: str | None = None, gossip_variant: str = 'push_pull') -> SwarmSetup:
+def baseline_goal(scenario: Scenario, policy: str, goal_density=None):
+    """Goal description (scenario units) for ``sgd``/``assignment``: the scenario's ``goal`` GMM, or
+    ``goal_density`` = (x, y, density) in SI — for coverage, the static optimum of the cost at T_f
+    (:mod:`doc_planner.static_goal`, seed 8.3). None for the other policies."""
+    L = scenario.units.length
+    if policy not in ('sgd', 'assignment'):
+        return None
+    if goal_density is not None:
+        x, y, density = goal_density
+        return (np.asarray(x) / L, np.asarray(y) / L, np.asarray(density) * L ** 2)
+    if scenario.goal is not None:
+        return scaled_gmm(scenario.goal, L)
+    raise ValueError(f'policy {policy!r} on {scenario.name} (no `goal` in the scenario) needs a goal density: '
+                     'parameter goal_density:=FILE.npz, written by `doc-swarm plan SCENARIO --static-goal`')
+
+
+def swarm_setup(scenario: Scenario, policy: str | None = None, gossip_variant: str = 'push_pull',
+                goal_density=None) -> SwarmSetup:
+    """``goal_density``: (x, y, density) in SI for sgd/assignment (see :func:`baseline_goal`)."""
     s = scenario
     L, T = s.units.length, s.units.time
     policy = policy or s.policy
@@ -89,7 +107,7 @@ def swarm_setup(scenario: Scenario, policy: str | None = None, gossip_variant: s
         eta=c.eta, rho0=None if c.rho0 is None else c.rho0 / L, goal_w_a=c.sgd_w_a, goal_w_b=c.sgd_w_b, policy=policy,
         max_age=min(a.max_kernel_age, MAX_AGE_TICKS * s.time.tick) / T, bounds=bounds,
         attraction=c.attraction, support_pull=c.support_pull, gossip_variant=gossip_variant)
-    goal = None if s.goal is None else scaled_gmm(s.goal, L)
+    goal = baseline_goal(s, policy, goal_density)
     baseline = baseline_plan(policy, a.count, s.seed, bounds, scaled_gmm(s.initial, L), goal=goal,
                              obstacles=obstacles, clearance=clearance)
     return SwarmSetup(s, config, baseline, obstacles, L, T)

@@ -27,9 +27,26 @@ class Progress:
             self.bar.close()
 
 
+def cmd_static_goal(scenario, out: Path) -> int:
+    from .static_goal import save_goal_density, scenario_static_goal
+    if scenario.objective.coverage is None:
+        print(f'doc-swarm plan: --static-goal needs a coverage scenario; {scenario.name} is '
+              f'{scenario.objective.type} (its sgd goal is the scenario\'s `goal`)', file=sys.stderr)
+        return 2
+    arrays, summary = scenario_static_goal(scenario)
+    out.mkdir(parents=True, exist_ok=True)
+    path = save_goal_density(out / 'goal_density.npz', arrays)
+    print(f'{scenario.name}: static goal density (8.3): L(T_f) {summary["L_uniform"]:.4g} (uniform) -> '
+          f'{summary["L_final_frame"]:.4g}, {summary["iterations"]} iterations, {summary["runtime_s"]:.1f} s')
+    print(f'  wrote {path}')
+    return 0
+
+
 def cmd_plan(args) -> int:
     from .planning import solve_scenario
     scenario = load_named_scenario(args.scenario)
+    if args.static_goal:
+        return cmd_static_goal(scenario, Path(args.out))
     method = args.method or scenario.planner.method
     progress = Progress(scenario.planner.max_iter, f'{scenario.name} ({method})')
     try:
@@ -52,4 +69,7 @@ def add_parser(sub) -> None:
     p.add_argument('scenario')
     p.add_argument('--method', choices=('indirect', 'direct'), default=None)
     p.add_argument('--out', required=True, help='output directory')
+    p.add_argument('--static-goal', action='store_true',
+                   help="write goal_density.npz instead: the sgd baseline's goal for a coverage scenario "
+                        '(min of L at T_f without dynamics, seed 8.3); agents take it as goal_density')
     p.set_defaults(func=cmd_plan)

@@ -46,9 +46,9 @@ def resolved_scenario(args):
     return raw, parse_scenario(raw, source=str(path))
 
 
-def agent_commands(scenario_file: Path, count: int, per_process: int, method: str) -> list:
+def agent_commands(scenario_file: Path, count: int, per_process: int, goal_density: Path | None = None) -> list:
     """(name, command) per agent process: one node each, or `agent_host` with k nodes."""
-    common = ['-p', f'scenario:={scenario_file}']
+    common = ['-p', f'scenario:={scenario_file}', *(['-p', f'goal_density:={goal_density}'] if goal_density else [])]
     commands = []
     for first in range(0, count, per_process):
         k = min(per_process, count - first)
@@ -179,7 +179,8 @@ class Launcher:
             *p('out_dir', self.out), *p('expected_agents', s.agents.count)]))
         self.core['sim_clock'] = self.start('sim_clock', procs.ros2_run_command('doc_agents', 'sim_clock', ros_args=[
             *p('scenario', self.scenario_file), *p('expected_agents', s.agents.count)]))
-        for name, command in agent_commands(self.scenario_file, s.agents.count, args.agents_per_process, method):
+        goal_density = self.static_goal() if s.policy in ('sgd', 'assignment') and s.goal is None else None
+        for name, command in agent_commands(self.scenario_file, s.agents.count, args.agents_per_process, goal_density):
             self.start(name, command)
         print(f'started {s.agents.count} agents in {len(self.procs) - len(self.core)} processes; '
               f'waiting for them to report ...', flush=True)
@@ -191,6 +192,17 @@ class Launcher:
         report['agent_processes_lost'] = self.lost_agents
         (self.out / 'report.json').write_text(json.dumps(report, indent=2, sort_keys=True) + '\n')
         return report
+
+    def static_goal(self) -> Path:
+        """Goal density of the sgd/assignment baselines on a coverage scenario (seed 8.3), computed once
+        here so the agents need not: DIR/goal_density.npz, handed to them as a parameter."""
+        from .static_goal import save_goal_density, scenario_static_goal
+        print('computing the static goal density of the baseline (min of L at T_f, seed 8.3) ...', flush=True)
+        arrays, summary = scenario_static_goal(self.scenario)
+        print(f'static goal: L(T_f) {summary["L_uniform"]:.4g} (uniform) -> {summary["L_final_frame"]:.4g} '
+              f'in {summary["runtime_s"]:.1f} s', flush=True)
+        (self.out / 'goal_density.json').write_text(json.dumps(summary, indent=2) + '\n')
+        return save_goal_density(self.out / 'goal_density.npz', arrays)
 
     def _progress(self, done, horizon: float, timeout: float) -> None:
         """tqdm bar in sim time on a terminal; otherwise a line every 10 % of the horizon (logs, CI)."""
