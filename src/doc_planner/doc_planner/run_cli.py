@@ -76,6 +76,7 @@ class Watcher:
         self.status = None
         self.clock = 0.0
         self.score = None
+        self.latest: dict = {}
         self.final = None
 
         def on_status(msg):
@@ -93,6 +94,7 @@ class Watcher:
             except DecodeError:
                 return
             self.score = report
+            self.latest.update(report.values)     # frame-only values (coverage, L) stay shown
             if report.message == 'final':
                 self.final = report
 
@@ -213,7 +215,7 @@ class Launcher:
         next_line = [0.1]
 
         def live() -> str:
-            v = self.watcher.score.values if self.watcher.score is not None else {}
+            v = self.watcher.latest
             return (f'KL {v.get("kl_goal", float("nan")):.3g}  cov {v.get("coverage", float("nan")):.3g}  '
                     f'agents {int(v.get("agents_heard", 0))}')
 

@@ -49,6 +49,7 @@ class SwarmScorer:
         self.bandwidth = s.agents.kde_bandwidth / self.L
         self.goal = None if self.scaled.goal_density is None else KLTerm(self.scaled.goal_density, self.grid.cell_area)
         self.obstacles = scaled_obstacles(s)
+        self._obstacle_cells = self.grid.obstacle_mask()
         self.plan_field = None
         if self.plan is not None:
             self.plan_field = PlanField(self.plan.times / self.T, self.plan.x / self.L, self.plan.y / self.L,
@@ -56,10 +57,13 @@ class SwarmScorer:
 
     # ---------------------------------------------------------------- per tick
     def density(self, xy: np.ndarray) -> tuple:
-        """℘̂ on the grid from positions in scenario units, renormalised on W (kernels leak at walls),
-        and the raw KDE before renormalisation (the weights of the velocity average)."""
+        """℘̂ on the grid from positions in scenario units, and the raw KDE (the weights of the
+        velocity average). ℘̂ lives where the planner's ℘ does: on the free cells (kernels of agents
+        beside an obstacle or a wall leak into it; that mass is an artefact of the estimator, and
+        inside an obstacle U_rep (5.3) is ~10⁶ times its value at ρ₀/2), renormalised to 1."""
         raw, _ = kde_on_grid(self.grid.x, self.grid.y, xy, self.bandwidth)
-        return raw / self.grid.integrate(raw), raw
+        p = np.where(self._obstacle_cells, 0.0, raw)
+        return p / self.grid.integrate(p), raw
 
     def velocity_field(self, xy: np.ndarray, velocity: np.ndarray, raw: np.ndarray) -> np.ndarray:
         """û (2, ny, nx): Σ_i K(x − x_i) v_i / Σ_i K(x − x_i); ``raw`` is the unnormalised KDE."""
