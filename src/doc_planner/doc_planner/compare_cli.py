@@ -39,7 +39,8 @@ def run_case(args, policy, method, label, repeat) -> dict:
     cmd = ros2_run_command('doc_planner', 'doc-swarm', args=[
         'run', args.scenario, '--policy', policy, '--seed', str(args.seed + repeat), '--out', str(out),
         '--agents-per-process', str(args.agents_per_process),
-        *(['--method', method] if method else []), *(['--agents', str(args.agents)] if args.agents else [])])
+        *(['--method', method] if method else []), *(['--agents', str(args.agents)] if args.agents else []),
+        *(['--domain-id', str(args.domain_id)] if args.domain_id is not None else [])])
     result = subprocess.run(cmd, capture_output=True, text=True)
     if result.returncode != 0:
         tail = (result.stderr or result.stdout).strip().splitlines()[-3:]
@@ -47,6 +48,8 @@ def run_case(args, policy, method, label, repeat) -> dict:
     report = json.loads((out / 'report.json').read_text())
     plan = json.loads((out / 'plan.json').read_text()) if (out / 'plan.json').exists() else {}
     return {'label': label, 'repeat': repeat, 'J': report['cost_J'], 'kl_goal_final': report['kl_goal_final'],
+            'kl_goal_initial': report['kl_goal_initial'], 'coverage_mean': report['coverage_mean'],
+            'obstacle_violations': report['obstacle_violations'], 'agents_lost': report['agents_lost'],
             'detections': report['track_detections'], 'targets': report['track_targets'],
             'planner_runtime_s': plan.get('runtime_s', 0.0), 'planner_peak_mb': plan.get('peak_memory_mb', 0.0),
             'wall_s': report.get('launcher_wall_time_s')}
@@ -129,5 +132,6 @@ def add_parser(sub) -> None:
     p.add_argument('--agents', type=int)
     p.add_argument('--seed', type=int, default=1, help='seed of repeat 0; repeat r uses seed + r')
     p.add_argument('--agents-per-process', type=int, default=1)
+    p.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID for every run (they run one after another)')
     p.add_argument('--out', required=True)
     p.set_defaults(func=cmd_compare)
