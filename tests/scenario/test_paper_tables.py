@@ -16,7 +16,7 @@ import pytest
 from doc_planner.procs import ros2_run_command
 from tests.conftest import DOMAIN_ID, processes_referring_to, write_scenario
 
-pytestmark = [pytest.mark.ros, pytest.mark.scenario]
+pytestmark = [pytest.mark.ros, pytest.mark.scenario, pytest.mark.timeout(3000)]
 
 AGENTS = 20          # the 20-50; one process each
 PLAN_ITERATIONS = 40  # the shipped files cap at 200; the orderings already hold at this cap
