@@ -4,6 +4,10 @@ Tick k is released once every *live* agent has reported a state stamped ≥ t_k.
 not reported within ``stale_timeout`` wall seconds of the tick's release is marked stale and no
 longer waited for; it becomes live again as soon as it reports. Agents are whoever has reported
 at least once: nothing assumes a fixed or complete set of robots.
+
+``required`` participants (the monitor, when the run is scored) are waited for from the first
+tick, whether heard yet or not, and never time out: a score must not miss a tick because the
+scorer was slower than the swarm. They do not count toward ``expected_agents``.
 """
 from __future__ import annotations
 
@@ -21,6 +25,7 @@ class LockstepBarrier:
     reported: dict = field(default_factory=dict)   # agent key → newest stamp
     stale: set = field(default_factory=set)
     released_at: float | None = None
+    required: frozenset = frozenset()
 
     @property
     def now(self) -> float:
@@ -36,18 +41,22 @@ class LockstepBarrier:
             self.stale.discard(agent)
 
     def waiting_for(self) -> list:
-        """Live agents that have not yet reported the current tick."""
-        return sorted(a for a, s in self.reported.items() if a not in self.stale and s < self.now - 1e-9)
+        """Live agents and required participants that have not yet reported the current tick."""
+        behind = {a for a, s in self.reported.items() if a not in self.stale and s < self.now - 1e-9}
+        behind.update(r for r in self.required if self.reported.get(r, float('-inf')) < self.now - 1e-9)
+        return sorted(behind)
 
     def ready_to_start(self, wall_elapsed: float) -> bool:
-        return len(self.reported) >= self.expected_agents or wall_elapsed >= self.start_timeout
+        agents = len(set(self.reported) - self.required)
+        return agents >= self.expected_agents or wall_elapsed >= self.start_timeout
 
     def complete(self, wall_now: float) -> bool:
-        """Has every live agent reported the current tick? Marks late agents stale after the timeout."""
+        """Has everyone live reported the current tick? Marks late agents (never a required
+        participant) stale after the timeout."""
         pending = self.waiting_for()
         if pending and self.released_at is not None and wall_now - self.released_at >= self.stale_timeout:
-            self.stale.update(pending)
-            pending = []
+            self.stale.update(a for a in pending if a not in self.required)
+            pending = [a for a in pending if a in self.required]
         return not pending
 
     def advance(self, wall_now: float) -> None:

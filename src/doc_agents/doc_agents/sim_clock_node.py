@@ -8,6 +8,8 @@ mode : str              'lockstep' | 'free' | '' (scenario's)
 real_time_factor : float  free-run speed (sim s per wall s); 0 = scenario's
 stale_timeout : float   wall s before a silent agent stops being waited for; 0 = scenario's
 expected_agents : int   lockstep: wait until this many agents reported before the first tick
+wait_for_monitor : bool lockstep: also wait for the monitor's /doc/score of each tick (no timeout),
+                        so a slow scorer never misses a tick (the launcher sets it)
 
 Agents are discovered from the graph (topics matching /robot_<i>/state); nothing assumes a fixed
 set. Until the run starts, t = 0 is re-published so late agents learn the time and report.
@@ -22,10 +24,11 @@ from rclpy.node import Node
 from doc_agents.lockstep import LockstepBarrier
 from doc_msgs_py import topics
 from doc_msgs_py.runtime import spin_nodes
-from doc_msgs_py.codecs import DecodeError, decode_agent_state, encode_clock
+from doc_msgs_py.codecs import DecodeError, decode_agent_state, decode_report, encode_clock
 
 DISCOVERY_PERIOD_S = 0.5
 STALE_CHECK_PERIOD_S = 0.1
+MONITOR = '/doc/score'      # the monitor's key in the barrier
 
 
 class SimClockNode(Node):
@@ -39,10 +42,15 @@ class SimClockNode(Node):
         self.declare_parameter('real_time_factor', 0.0, d('free-run sim s per wall s (0: scenario)'))
         self.declare_parameter('stale_timeout', 0.0, d('wall s before a silent agent is stale (0: scenario)'))
         self.declare_parameter('expected_agents', 0, d('agents to wait for before the first tick'))
+        self.declare_parameter('wait_for_monitor', False, d("lockstep: wait for the monitor's score of each tick"))
         tick, horizon, mode, rtf, stale = self._settings()
         self._mode = mode
+        monitor = self.get_parameter('wait_for_monitor').value and mode == 'lockstep'
         self._barrier = LockstepBarrier(tick=tick, horizon=horizon, stale_timeout=stale,
-                                        expected_agents=self.get_parameter('expected_agents').value)
+                                        expected_agents=self.get_parameter('expected_agents').value,
+                                        required=frozenset({MONITOR}) if monitor else frozenset())
+        if monitor:
+            self.create_subscription(topics.SCORE.msg_type, topics.SCORE.name, self._on_score, topics.SCORE.qos)
         self._pub = self.create_publisher(topics.CLOCK.msg_type, topics.CLOCK.name, topics.CLOCK.qos)
         self._subscribed = set()
         self.malformed = 0
@@ -94,6 +102,15 @@ class SimClockNode(Node):
         self._barrier.report(key, state.stamp)
         if self._mode == 'lockstep':
             self._lockstep_poll()
+
+    def _on_score(self, msg) -> None:
+        try:
+            t = decode_report(msg).values['t']
+        except (DecodeError, KeyError):
+            self.malformed += 1
+            return
+        self._barrier.report(MONITOR, t)
+        self._lockstep_poll()
 
     def _announce_start(self) -> None:
         """Before the first tick, repeat t = 0 so agents that start late still report."""

@@ -9,8 +9,9 @@ expected_agents : int  recorded in the report; robots are discovered, not listed
 seed : int             Monte Carlo seed for the track detections (default: the scenario's)
 
 Robots are discovered from the graph (topics /robot_<i>/state). Tick t is scored once every live
-robot reported it; a robot whose newest state lags the clock by two ticks or more is lost (the
-sim_clock could only have advanced without it). Publishes /doc/score every tick; at the horizon
+robot reported it; a robot is lost when its newest state lags the clock by two ticks (the sim_clock
+could only have advanced without it) or when it has not reported the tick being scored within
+sim.stale_timeout wall seconds (the sim_clock may be waiting for this monitor's score). Publishes /doc/score every tick; at the horizon
 writes the report and publishes a last score whose message is 'final'.
 """
 from __future__ import annotations
@@ -59,7 +60,7 @@ class MonitorNode(Node):
         self.agent_stats: dict = {}
         self.started_wall = None
         self.first_clock = None           # wall time of the first /clock message
-        self.final_wait_started = None
+        self.waiting_since = None         # (pending tick, wall time it became the one waited on)
         self.done = False
         self._score_pub = self.create_publisher(topics.SCORE.msg_type, topics.SCORE.name, topics.SCORE.qos)
         self.create_subscription(topics.CLOCK.msg_type, topics.CLOCK.name, self._on_clock, topics.CLOCK.qos)
@@ -68,7 +69,7 @@ class MonitorNode(Node):
                                  topics.AGENT_STATS.qos)
         self._subscribed = set()
         self.create_timer(0.5, self._discover)
-        self.create_timer(0.2, self._final_timeout)
+        self.create_timer(0.2, self._stale_check)
 
     # ---------------------------------------------------------------- inputs
     def _discover(self) -> None:
@@ -169,18 +170,22 @@ class MonitorNode(Node):
         self._score_pub.publish(encode_report(KeyValueReport('score', out, 'ok', 'final' if final else 'tick'),
                                               stamp=t))
 
-    def _final_timeout(self) -> None:
-        """At the horizon, robots that never report the last tick are lost after sim.stale_timeout."""
+    def _stale_check(self) -> None:
+        """A robot that has not reported the tick being scored within sim.stale_timeout wall seconds
+        is lost (the sim_clock's rule; needed when the clock waits for this monitor, and at the horizon)."""
         self._score_ready()           # also ends the wait for the roster once it times out
-        if self.done or not self.pending or self.pending[0] < self.horizon - 1e-6:
-            self.final_wait_started = None
+        if self.done or not self.pending:
+            self.waiting_since = None
             return
         now = time.monotonic()
-        if self.final_wait_started is None:
-            self.final_wait_started = now
-        elif now - self.final_wait_started > self.scenario.sim.stale_timeout:
+        if self.waiting_since is None or self.waiting_since[0] != self.pending[0]:
+            self.waiting_since = (self.pending[0], now)
+        elif now - self.waiting_since[1] > self.scenario.sim.stale_timeout:
             t = self.pending[0]
-            self.lost.update(k for k in self.states if self._state_at(k, t) is None)
+            for key, history in self.states.items():
+                if self._state_at(key, t) is None and history[-1].stamp < t - 1e-6 and key not in self.lost:
+                    self.get_logger().warn(f'{key} lost (no state for t = {t:g} s within the stale timeout)')
+                    self.lost.add(key)
             self._score_ready()
 
     def _finish(self, last: dict) -> None:

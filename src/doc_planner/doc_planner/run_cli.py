@@ -180,7 +180,7 @@ class Launcher:
             *p('scenario', self.scenario_file), *p('method', method if s.policy == 'doc' else 'none'),
             *p('out_dir', self.out), *p('expected_agents', s.agents.count)]))
         self.core['sim_clock'] = self.start('sim_clock', procs.ros2_run_command('doc_agents', 'sim_clock', ros_args=[
-            *p('scenario', self.scenario_file), *p('expected_agents', s.agents.count)]))
+            *p('scenario', self.scenario_file), *p('expected_agents', s.agents.count), *p('wait_for_monitor', 'true')]))
         goal_density = self.static_goal() if s.policy in ('sgd', 'assignment') and s.goal is None else None
         for name, command in agent_commands(self.scenario_file, s.agents.count, args.agents_per_process, goal_density):
             self.start(name, command)
