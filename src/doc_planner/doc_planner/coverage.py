@@ -27,7 +27,9 @@ Reading of the seed (documented choices)
   coverage. ``window='full'`` scores the whole track against ℘(·, t) at every t. For the ch. 8
   example with 100 uniform static sensors (r = 0.55 km) P_s(t_0) = 0.496 (DESIGN §8: ≈ 49 %), and
   the time mean of P_s(t_1..t_15) is 0.256 ('remaining', J_s = −3.8) or 0.496 ('full', −7.4);
-  table 8.1's uniform J = −5.03 lies between the two, so it does not settle the reading.
+  table 8.1's uniform J = −5.03 lies between the two. 'remaining' stays the default: with it the
+  direct DOC plan of ch8_coverage has J = −13.82 against the seed's −13.80, and it is the reading
+  under which a sensor placed on the part of a track already travelled earns nothing.
 
 Discretisation
 --------------
