@@ -1,8 +1,8 @@
 """`doc-swarm compare SCENARIO --policies doc,sgd,... [--methods indirect,direct] [--repeats R]`.
 
 Runs every policy (and planner method for `doc`) on the same scenario and seeds through the real
-launcher (one `doc-swarm run` per case), then prints and writes a table in the seed's form — cost J,
-KL or track detections, planner run time and peak memory — as mean ± std over repeats, with the
+launcher (one `doc-swarm run` per case), then prints and writes a table in the seed's form — cost J
+of the agents (as the monitor scores them) and of the plan (`doc`), KL or track detections, planner run time and peak memory — as mean ± std over repeats, with the
 seed's own numbers beside ours where the scenario reproduces one of its tables, and a bar chart.
 """
 from __future__ import annotations
@@ -51,7 +51,8 @@ def run_case(args, policy, method, label, repeat) -> dict:
             'kl_goal_initial': report['kl_goal_initial'], 'coverage_mean': report['coverage_mean'],
             'obstacle_violations': report['obstacle_violations'], 'agents_lost': report['agents_lost'],
             'detections': report['track_detections'], 'targets': report['track_targets'],
-            'planner_runtime_s': plan.get('runtime_s', 0.0), 'planner_peak_mb': plan.get('peak_memory_mb', 0.0),
+            'plan_J': plan.get('J'), 'planner_runtime_s': plan.get('runtime_s', 0.0),
+            'planner_peak_mb': plan.get('peak_memory_mb', 0.0),
             'wall_s': report.get('launcher_wall_time_s')}
 
 
@@ -61,7 +62,7 @@ def summarize(rows, labels) -> list:
         ok = [r for r in rows if r['label'] == label and 'failed' not in r]
         failed = [r['failed'] for r in rows if r['label'] == label and 'failed' in r]
         entry = {'label': label, 'runs': len(ok), 'failed': failed}
-        for key in ('J', 'kl_goal_final', 'detections', 'planner_runtime_s', 'planner_peak_mb', 'wall_s'):
+        for key in ('J', 'plan_J', 'kl_goal_final', 'detections', 'planner_runtime_s', 'planner_peak_mb', 'wall_s'):
             values = [r[key] for r in ok if r.get(key) is not None]
             if values:
                 entry[key] = (float(np.mean(values)), float(np.std(values)))
@@ -72,11 +73,12 @@ def summarize(rows, labels) -> list:
 def print_table(table, scenario_name: str) -> None:
     seed = SEED_TABLES.get(scenario_name, {})
     fmt = lambda v: '—' if v is None else f'{v[0]:.4g} ± {v[1]:.2g}'  # noqa: E731
-    print(f'{"policy":<14} {"J":>18} {"KL final":>16} {"detections":>16} {"plan s":>12} {"plan MB":>10}  seed')
+    print(f'{"policy":<14} {"J (agents)":>18} {"J (plan)":>18} {"KL final":>16} {"detections":>16} '
+          f'{"plan s":>12} {"plan MB":>10}  seed')
     for e in table:
         ref = seed.get(e['label'], {})
         ref_text = ', '.join(f'{k} {v}' for k, v in ref.items()) or ''
-        print(f'{e["label"]:<14} {fmt(e.get("J")):>18} {fmt(e.get("kl_goal_final")):>16} '
+        print(f'{e["label"]:<14} {fmt(e.get("J")):>18} {fmt(e.get("plan_J")):>18} {fmt(e.get("kl_goal_final")):>16} '
               f'{fmt(e.get("detections")):>16} {fmt(e.get("planner_runtime_s")):>12} '
               f'{fmt(e.get("planner_peak_mb")):>10}  {ref_text}')
         for reason in e['failed']:
