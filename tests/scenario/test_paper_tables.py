@@ -1,5 +1,5 @@
 """The seed's claims on its own scenarios, at reduced N, through `doc-swarm compare` (the real launcher,
-one process per agent, scored by the monitor).
+every robot its own node, scored by the monitor).
 
 Each test takes a shipped paper scenario with only the swarm size and the planner's iteration cap
 lowered (CI's budget), runs the policies of one table, and asserts the seed's ordering:
@@ -7,9 +7,15 @@ navigation (Figs 7.1-7.16) — doc's KL(℘̂‖g) final/initial ≤ 0.3 and no 
 Table 7.1 — indirect J ≤ direct J and doc J < sgd J; Table 8.1 — doc detects more tracks than every
 static deployment; Table 8.2 — doc > sgd > the best static deployment in detections.
 The full-scale tables (N = 500 / 100 / 250) are in the README, measured by the same command.
+
+Processes: ch7_obstacles runs one process per robot (20 processes); the other scenarios host 5
+robot nodes per process (`--agents-per-process 5`, still 4 processes gossiping over DDS). Measured
+on the 2-core machine: one process per robot costs ~0.7 s of wall time per 3-min tick at N = 20
+(each robot integrates its 60 control substeps alone) — ~5 min per 15-h run, ~15 min under load —
+and the 15 runs here would not fit CI's budget that way; hosting steps a process's robots in one
+vectorised call (5-10× faster). The quickstart launcher test also runs one process per robot.
 """
 import json
-import subprocess
 
 import pytest
 
@@ -18,24 +24,26 @@ from tests.conftest import DOMAIN_ID, processes_referring_to, write_scenario
 
 pytestmark = [pytest.mark.ros, pytest.mark.scenario, pytest.mark.timeout(3000)]
 
-AGENTS = 20          # the issue's 20-50; one process each
+AGENTS = 20          # the issue's 20-50
 PLAN_ITERATIONS = 40  # the shipped files cap at 200; the orderings already hold at this cap
 
 
-def compare(tmp_path, name, policies, methods='indirect', **changes) -> dict:
+def compare(tmp_path, processes, name, policies, methods='indirect', per_process=5, **changes) -> dict:
     """Run `doc-swarm compare` on a reduced copy of a paper scenario; returns label → row."""
     path = write_scenario(tmp_path, name, **{'agents.count': AGENTS, 'planner.max_iter': PLAN_ITERATIONS,
                                              **changes})
     out = tmp_path / 'cmp'
-    result = subprocess.run(ros2_run_command('doc_planner', 'doc-swarm', args=[
+    # Its own process group, stopped at teardown even if the test times out (fixture `processes`).
+    proc = processes('compare', ros2_run_command('doc_planner', 'doc-swarm', args=[
         'compare', str(path), '--policies', policies, '--methods', methods, '--out', str(out),
-        '--domain-id', str(DOMAIN_ID)]), capture_output=True, text=True, timeout=3000)
-    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-2000:]
+        '--agents-per-process', str(per_process), '--domain-id', str(DOMAIN_ID)]))
+    code = proc.popen.wait(timeout=2900)
+    log = proc.log_path.read_text()
+    assert code == 0, log[-4000:]
     assert processes_referring_to(out) == [], 'a node outlived the comparison'
     data = json.loads((out / 'compare.json').read_text())
-    rows = {r['label']: r for r in data['rows']}
-    print(result.stdout)                      # the table, for the CI log
-    return rows
+    print(log[log.find('policy '):])          # the table, for the CI log
+    return {r['label']: r for r in data['rows']}
 
 
 def assert_navigates(row):
@@ -45,21 +53,22 @@ def assert_navigates(row):
 
 
 @pytest.mark.parametrize('name', ['ch7_obstacles', 'ch7_formation', 'ch7_no_currents'])
-def test_navigation_reaches_the_goal_without_entering_obstacles(tmp_path, name):
-    rows = compare(tmp_path, name, 'doc', methods='direct' if name != 'ch7_no_currents' else 'indirect')
+def test_navigation_reaches_the_goal_without_entering_obstacles(tmp_path, processes, name):
+    rows = compare(tmp_path, processes, name, 'doc', methods='direct' if name != 'ch7_no_currents' else 'indirect',
+                   per_process=1 if name == 'ch7_obstacles' else 5)
     assert_navigates(next(iter(rows.values())))
 
 
-def test_table_7_1_indirect_beats_direct_beats_sgd(tmp_path):
-    rows = compare(tmp_path, 'ch7_currents', 'doc,sgd', methods='indirect,direct')
+def test_table_7_1_indirect_beats_direct_beats_sgd(tmp_path, processes):
+    rows = compare(tmp_path, processes, 'ch7_currents', 'doc,sgd', methods='indirect,direct')
     for label in ('doc-indirect', 'doc-direct'):
         assert_navigates(rows[label])
     assert rows['doc-indirect']['J'] <= rows['doc-direct']['J'], rows
     assert rows['doc-direct']['J'] < rows['sgd']['J'], rows
 
 
-def test_table_8_1_doc_detects_more_tracks_than_static_deployments(tmp_path):
-    rows = compare(tmp_path, 'ch8_coverage', 'doc,uniform,grid,random', methods='direct')
+def test_table_8_1_doc_detects_more_tracks_than_static_deployments(tmp_path, processes):
+    rows = compare(tmp_path, processes, 'ch8_coverage', 'doc,uniform,grid,random', methods='direct')
     doc = rows['doc-direct']
     for static in ('uniform', 'grid', 'random'):
         assert doc['detections'] > rows[static]['detections'], rows
@@ -67,8 +76,8 @@ def test_table_8_1_doc_detects_more_tracks_than_static_deployments(tmp_path):
     assert all(r['agents_lost'] == 0 for r in rows.values())
 
 
-def test_table_8_2_doc_beats_sgd_beats_the_best_static_deployment(tmp_path):
-    rows = compare(tmp_path, 'ch8_coverage_obstacles', 'doc,sgd,uniform,grid,random')
+def test_table_8_2_doc_beats_sgd_beats_the_best_static_deployment(tmp_path, processes):
+    rows = compare(tmp_path, processes, 'ch8_coverage_obstacles', 'doc,sgd,uniform,grid,random')
     best_static = max(rows[s]['detections'] for s in ('uniform', 'grid', 'random'))
     assert rows['doc-indirect']['detections'] > rows['sgd']['detections'] > best_static, rows
     assert all(r['obstacle_violations'] == 0 and r['agents_lost'] == 0 for r in rows.values()), rows

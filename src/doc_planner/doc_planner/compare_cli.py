@@ -8,12 +8,13 @@ seed's own numbers beside ours where the scenario reproduces one of its tables, 
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 from pathlib import Path
 
 import numpy as np
 
-from .procs import ros2_run_command
+from .procs import die_with_parent, ros2_run_command
 
 # DESIGN §8: the seed's numbers, keyed by scenario name → row label → {column: value}.
 SEED_TABLES = {
@@ -41,7 +42,9 @@ def run_case(args, policy, method, label, repeat) -> dict:
         '--agents-per-process', str(args.agents_per_process),
         *(['--method', method] if method else []), *(['--agents', str(args.agents)] if args.agents else []),
         *(['--domain-id', str(args.domain_id)] if args.domain_id is not None else [])])
-    result = subprocess.run(cmd, capture_output=True, text=True)
+    # The run (and through it its nodes) gets SIGTERM if this process dies, even by SIGKILL.
+    result = subprocess.run(cmd, capture_output=True, text=True,
+                            preexec_fn=die_with_parent if os.name == 'posix' else None)
     if result.returncode != 0:
         tail = (result.stderr or result.stdout).strip().splitlines()[-3:]
         return {'label': label, 'repeat': repeat, 'failed': ' / '.join(tail)}

@@ -80,7 +80,7 @@ class ManagedProcess:
             return '(no log)'
 
 
-def _die_with_parent() -> None:
+def die_with_parent() -> None:
     """In the child before exec: get SIGTERM when the parent dies, even by SIGKILL (Linux prctl)."""
     try:
         import ctypes
@@ -96,7 +96,7 @@ def start_process(name: str, command: list, env: dict, log_dir: Path, cwd=None) 
     with open(log_path, 'wb') as log:
         popen = subprocess.Popen(command, env=env, cwd=cwd, stdout=log, stderr=subprocess.STDOUT,
                                  stdin=subprocess.DEVNULL, start_new_session=True,
-                                 preexec_fn=_die_with_parent if os.name == 'posix' else None)
+                                 preexec_fn=die_with_parent if os.name == 'posix' else None)
     return ManagedProcess(name, list(command), log_path, popen)
 
 
