@@ -89,6 +89,8 @@ class AgentNode(Node):
         return self.core.pose[:2] * self.setup.L
 
     def _update_cells(self) -> None:
+        if not self.core.moving:
+            return            # a placed static sensor never uses a density estimate: no gossip
         cell = neighbourhood_cell(self._position_si(), self._cell_size)
         if cell == self._cell:
             return
@@ -107,6 +109,8 @@ class AgentNode(Node):
                 self._on_gossip, topics.GOSSIP_CELL.qos)
 
     def _send(self, messages) -> None:
+        if self._gossip_pub is None:
+            return
         for m in messages:
             wire = KernelMessage(kind=m.kind, sender_id=m.sender_id, dest_id=m.dest_id,
                                  sender_xy=(m.sender_xy[0] * self.setup.L, m.sender_xy[1] * self.setup.L),
