@@ -25,3 +25,17 @@ def test_kde_mass_leaking_into_obstacles_is_not_scored():
     out = scorer.tick(0.0, near * 1000.0, np.zeros(n), np.zeros(n))
     assert out['obstacle_violations'] == 0.0
     assert np.isfinite(out['lagrangian'])
+
+
+def test_robots_absent_at_a_tick_detect_nothing_they_did_not_pass():
+    """Targets start near (2, 2)-(3, 4) km and head north-east: sensors parked south-west of W at
+    (-3, -3) km detect nothing. Two of them are not heard at t = 0; a stand-in position for them
+    (the old 1e9 km) was interpolated across W on the way to (-3, -3) and "detected" tracks."""
+    scenario = load_named_scenario('ch8_coverage')
+    scorer = SwarmScorer(scenario)
+    parked = np.array([[-3000.0, -3000.0], [-3010.0, -3000.0]])
+    first = np.full_like(parked, np.nan)
+    for t, xy in ((0.0, first), (180.0, parked), (54_000.0, parked)):
+        scorer.history_t.append(t)
+        scorer.history_xy.append(xy)
+    assert scorer.track_detections(np.random.default_rng(0)) == (0, 1000)

@@ -5,7 +5,8 @@ Parameters
 scenario : str         scenario file or shipped name
 method : str           planner method, recorded in the report ('none' for baselines)
 out_dir : str          where report.json and trajectory.npz go ('' : don't write)
-expected_agents : int  recorded in the report; robots are discovered, not listed
+expected_agents : int  robots to wait for before the first score; robots are discovered, not listed
+roster_timeout : float wall s after the first /clock to wait for them (default 120, the sim_clock's)
 seed : int             Monte Carlo seed for the track detections (default: the scenario's)
 
 Robots are discovered from the graph (topics /robot_<i>/state). Tick t is scored once every live
@@ -31,6 +32,9 @@ from doc_msgs_py.codecs import (DecodeError, KeyValueReport, decode_agent_state,
                                 decode_report, encode_report)
 
 LOST_AFTER_TICKS = 2
+# The sim_clock repeats t = 0 until every expected agent reported (LockstepBarrier.start_timeout,
+# 120 s): wait as long for the roster, or robots of a slow-starting host are absent at t = 0.
+ROSTER_TIMEOUT_S = 120.0
 STATES_KEPT = 16
 
 
@@ -43,6 +47,8 @@ class MonitorNode(Node):
         self.declare_parameter('out_dir', '', d('directory for report.json and trajectory.npz'))
         self.declare_parameter('expected_agents', 0, d('agents the launcher started (report only)'))
         self.declare_parameter('seed', -1, d('track Monte Carlo seed (-1: scenario seed)'))
+        self.declare_parameter('roster_timeout', ROSTER_TIMEOUT_S,
+                               d('wall s after the first /clock to wait for expected_agents before scoring'))
         from doc_planner.scenario_files import load_named_scenario
         self.scenario = load_named_scenario(self.get_parameter('scenario').value)
         self.tick_s = self.scenario.time.tick
@@ -127,10 +133,11 @@ class MonitorNode(Node):
         return None
 
     def _waiting_for_roster(self) -> bool:
-        """Before the first score, wait (at most sim.stale_timeout s) until every expected robot is heard."""
+        """Before the first score, wait (at most roster_timeout s) until every expected robot is heard."""
         if self.scored_until >= 0 or len(self.states) >= self.get_parameter('expected_agents').value:
             return False
-        return self.first_clock is None or time.monotonic() - self.first_clock < self.scenario.sim.stale_timeout
+        return self.first_clock is None or \
+            time.monotonic() - self.first_clock < self.get_parameter('roster_timeout').value
 
     def _score_ready(self) -> None:
         while self.pending and not self.done:

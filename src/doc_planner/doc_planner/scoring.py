@@ -25,8 +25,6 @@ from .problem import lagrangian
 # Where ℘̂ carries less than this fraction of its peak, û is not defined by any agent and is 0
 # (it is multiplied by ℘̂ in every cost term anyway).
 VELOCITY_SUPPORT = 1e-9
-# Stand-in position (scenario units) for robots absent at a tick in the track Monte Carlo.
-FAR_AWAY = 1e9
 
 
 @dataclass
@@ -138,9 +136,11 @@ class SwarmScorer:
         from .planning import scaled_gmm
         from .tracks import count_track_detections
         n = max(r.shape[0] for r in self.history_xy)
-        positions = np.full((len(self.history_xy), n, 2), FAR_AWAY)   # absent robots detect nothing
+        # Absent robots are NaN: count_track_detections drops a sensor from the pieces its missing
+        # sample bounds (a stand-in position would be interpolated across the workspace).
+        positions = np.full((len(self.history_xy), n, 2), np.nan)
         for i, r in enumerate(self.history_xy):
-            positions[i, :r.shape[0]] = np.where(np.isfinite(r), r / self.L, FAR_AWAY)
+            positions[i, :r.shape[0]] = r / self.L
         times = np.array(self.history_t) / self.T
         x_min, x_max, y_min, y_max = (v / self.L for v in self.scenario.workspace)
         return count_track_detections(positions, times, cv.targets_mc, scaled_gmm(cv.target, self.L),
