@@ -66,3 +66,21 @@ def test_score_static_and_series(tmp_path, small_plan):
     np.save(tmp_path / 'bad.npy', np.zeros((3, 3)))
     bad = _cli('score', str(scenario), '--positions', str(tmp_path / 'bad.npy'))
     assert bad.returncode == 1 and 'positions' in bad.stderr
+
+
+def test_score_recounts_a_recorded_trajectory(tmp_path):
+    """Static sensors: recounting a trajectory (any sampling) gives the detections of --positions."""
+    rng = np.random.default_rng(3)
+    sensors = rng.uniform(1000.0, 7000.0, size=(40, 2))
+    np.save(tmp_path / 'static.npy', sensors)
+    t = np.linspace(0.0, 54_000.0, 7)
+    np.savez(tmp_path / 'trajectory.npz', t=t, positions=np.repeat(sensors[None], t.size, axis=0))
+    static = _cli('score', 'ch8_coverage', '--positions', str(tmp_path / 'static.npy'))
+    recount = _cli('score', 'ch8_coverage', '--trajectory', str(tmp_path / 'trajectory.npz'))
+    assert static.returncode == 0 and recount.returncode == 0, static.stderr + recount.stderr
+    detections = json.loads(static.stdout)['track_detections']
+    assert detections > 50
+    assert json.loads(recount.stdout)['track_detections'] == detections
+    both = _cli('score', 'ch8_coverage', '--trajectory', str(tmp_path / 'trajectory.npz'),
+                '--positions', str(tmp_path / 'static.npy'))
+    assert both.returncode == 2

@@ -1,4 +1,5 @@
 """`doc-swarm score SCENARIO --positions FILE.npy [--out FILE.json]` — score given agent positions.
+`doc-swarm score SCENARIO --trajectory RUN/trajectory.npz` — recount a recorded run's track detections.
 
 Positions are metres: (N, 2) for a static deployment (held over the whole horizon), or (T, N, 2)
 sampled evenly over [0, horizon]; velocities of a (T, N, 2) series come from finite differences.
@@ -43,11 +44,33 @@ def score_positions(scenario, positions: np.ndarray, seed: int | None = None) ->
             'obstacle_violations': int(scorer.violations)}
 
 
+def recount_detections(scenario, trajectory_path, seed: int | None = None) -> dict:
+    """Track detections of a run's ``trajectory.npz`` (``t`` s, ``positions`` (T, N, 2) m, NaN where a
+    robot was not heard) with the monitor's Monte Carlo and seed — e.g. to recount an old run."""
+    from .scoring import SwarmScorer
+    with np.load(trajectory_path) as data:
+        if 't' not in data.files or 'positions' not in data.files:
+            raise ValueError(f'{trajectory_path}: not a trajectory file (needs arrays t and positions)')
+        times, positions = np.asarray(data['t'], float), np.asarray(data['positions'], float)
+    if positions.ndim != 3 or positions.shape[0] != times.size:
+        raise ValueError(f'{trajectory_path}: positions {positions.shape} do not match t {times.shape}')
+    scorer = SwarmScorer(scenario)
+    scorer.history_t, scorer.history_xy = list(times), list(positions)
+    detected, total = scorer.track_detections(np.random.default_rng(scenario.seed if seed is None else seed))
+    return {'scenario': scenario.name, 'agents': int(positions.shape[1]), 'track_detections': int(detected),
+            'track_targets': int(total), 'samples_missing': int(np.isnan(positions[..., 0]).sum())}
+
+
 def cmd_score(args) -> int:
     scenario = load_named_scenario(args.scenario)
+    if (args.positions is None) == (args.trajectory is None):
+        print('doc-swarm score: give exactly one of --positions and --trajectory', file=sys.stderr)
+        return 2
     try:
-        positions = np.load(args.positions)
-        result = score_positions(scenario, positions, args.seed)
+        if args.trajectory:
+            result = recount_detections(scenario, args.trajectory, args.seed)
+        else:
+            result = score_positions(scenario, np.load(args.positions), args.seed)
     except (OSError, ValueError) as exc:
         print(f'doc-swarm score: {exc}', file=sys.stderr)
         return 1
@@ -61,7 +84,8 @@ def cmd_score(args) -> int:
 def add_parser(sub) -> None:
     p = sub.add_parser('score', help='score given agent positions (N,2) or (T,N,2), metres')
     p.add_argument('scenario')
-    p.add_argument('--positions', required=True, help='.npy file')
+    p.add_argument('--positions', help='.npy file, metres')
+    p.add_argument('--trajectory', help="a run's trajectory.npz: recount its track detections")
     p.add_argument('--out', help='write the scores to this JSON file')
     p.add_argument('--seed', type=int, help='track Monte Carlo seed (default: the scenario seed)')
     p.set_defaults(func=cmd_score)
