@@ -12,10 +12,11 @@ The full-scale tables (N = 500 / 100 / 250) are in the README, measured by the s
 
 Processes: ch7_obstacles runs one process per robot (20 processes); the other scenarios host 5
 robot nodes per process (`--agents-per-process 5`, still 4 processes gossiping over DDS). Measured
-on the 2-core machine: one process per robot costs ~0.7 s of wall time per 3-min tick at N = 20
-(each robot integrates its 60 control substeps alone) — ~5 min per 15-h run, ~15 min under load —
-and the 15 runs here would not fit CI's budget that way; hosting steps a process's robots in one
-vectorised call (5-10× faster). The quickstart launcher test also runs one process per robot.
+on the loaded 2-core machine, one process per robot: 288 s for a 15-h (300-tick) run at N = 20 and
+669 s for this ch7_obstacles test (440 ticks) — each robot integrates its 60 control substeps per
+tick alone — so the 15 runs here would not fit CI's budget that way; hosting steps a process's
+robots in one vectorised call (5-11× faster per tick in bench/bench_agent_processes.py). The
+quickstart launcher test also runs one process per robot.
 """
 import json
 

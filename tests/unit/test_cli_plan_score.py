@@ -84,3 +84,15 @@ def test_score_recounts_a_recorded_trajectory(tmp_path):
     both = _cli('score', 'ch8_coverage', '--trajectory', str(tmp_path / 'trajectory.npz'),
                 '--positions', str(tmp_path / 'static.npy'))
     assert both.returncode == 2
+
+
+def test_plan_static_goal_writes_a_loadable_goal_density(tmp_path):
+    from doc_planner.static_goal import load_goal_density
+    result = _cli('plan', 'ch8_coverage', '--static-goal', '--out', str(tmp_path))
+    assert result.returncode == 0, result.stderr
+    x, y, density = load_goal_density(tmp_path / 'goal_density.npz')
+    assert density.shape == (y.size, x.size) and (tmp_path / 'goal_density.json').exists()
+    cell = (x[1] - x[0]) * (y[1] - y[0])
+    assert density.sum() * cell == pytest.approx(1.0, abs=1e-9)           # a density in 1/m²
+    navigation = _cli('plan', 'quickstart', '--static-goal', '--out', str(tmp_path / 'nav'))
+    assert navigation.returncode == 2 and 'coverage' in navigation.stderr

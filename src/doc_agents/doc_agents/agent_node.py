@@ -46,7 +46,7 @@ def shared_setup(scenario_name: str, policy: str, variant: str, goal_density: st
 
 class AgentNode(Node):
     """``own_clock=False``: the node does not subscribe to /clock; its host steps it
-    (:func:`doc_agents.host_node.HostClock`), batching the control of all hosted robots."""
+    (:func:`doc_agents.host_node.step_together`), batching the control of all hosted robots."""
 
     def __init__(self, robot_id: int | None = None, own_clock: bool = True, **node_kwargs):
         name_space = {} if robot_id is None else {'namespace': f'/robot_{robot_id}'}

@@ -28,16 +28,13 @@ class Progress:
 
 
 def cmd_static_goal(scenario, out: Path) -> int:
-    from .static_goal import save_goal_density, scenario_static_goal
+    from .static_goal import describe, write_static_goal
     if scenario.objective.coverage is None:
         print(f'doc-swarm plan: --static-goal needs a coverage scenario; {scenario.name} is '
               f'{scenario.objective.type} (its sgd goal is the scenario\'s `goal`)', file=sys.stderr)
         return 2
-    arrays, summary = scenario_static_goal(scenario)
-    out.mkdir(parents=True, exist_ok=True)
-    path = save_goal_density(out / 'goal_density.npz', arrays)
-    print(f'{scenario.name}: static goal density (8.3): L(T_f) {summary["L_uniform"]:.4g} (uniform) -> '
-          f'{summary["L_final_frame"]:.4g}, {summary["iterations"]} iterations, {summary["runtime_s"]:.1f} s')
+    path, summary = write_static_goal(scenario, out)
+    print(f'{scenario.name}: {describe(summary)}')
     print(f'  wrote {path}')
     return 0
 

@@ -198,13 +198,11 @@ class Launcher:
     def static_goal(self) -> Path:
         """Goal density of the sgd/assignment baselines on a coverage scenario (seed 8.3), computed once
         here so the agents need not: DIR/goal_density.npz, handed to them as a parameter."""
-        from .static_goal import save_goal_density, scenario_static_goal
+        from .static_goal import describe, write_static_goal
         print('computing the static goal density of the baseline (min of L at T_f, seed 8.3) ...', flush=True)
-        arrays, summary = scenario_static_goal(self.scenario)
-        print(f'static goal: L(T_f) {summary["L_uniform"]:.4g} (uniform) -> {summary["L_final_frame"]:.4g} '
-              f'in {summary["runtime_s"]:.1f} s', flush=True)
-        (self.out / 'goal_density.json').write_text(json.dumps(summary, indent=2) + '\n')
-        return save_goal_density(self.out / 'goal_density.npz', arrays)
+        path, summary = write_static_goal(self.scenario, self.out)
+        print(describe(summary), flush=True)
+        return path
 
     def _progress(self, done, horizon: float, timeout: float) -> None:
         """tqdm bar in sim time on a terminal; otherwise a line every 10 % of the horizon (logs, CI)."""

@@ -10,6 +10,7 @@ gradient dL/dθ_j = s_j (g_j − Σ_i s_i g_i)/A, s = softmax(θ), g = dL/d℘ o
 """
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -49,14 +50,14 @@ def static_goal_density(problem: DOCProblem, frame: int = -1, max_iter: int = 30
     area = grid.cell_area
     u0 = np.zeros((2,) + grid.shape)
 
-    def density(theta):
+    def density(weights):
         p = np.zeros(grid.shape)
-        p[free] = softmax(theta) / area
+        p[free] = weights / area
         return p
 
     def fun(theta):
         s = softmax(theta)
-        value, _, d_p, _ = lagrangian(problem.terms, k, density(theta), u0)
+        value, _, d_p, _ = lagrangian(problem.terms, k, density(s), u0)
         g = d_p[free]
         return value, s * (g - s @ g) / area
 
@@ -64,7 +65,7 @@ def static_goal_density(problem: DOCProblem, frame: int = -1, max_iter: int = 30
     initial = fun(theta0)[0]
     started = time.perf_counter()
     res = minimize(fun, theta0, jac=True, method='L-BFGS-B', options={'maxiter': max_iter, 'gtol': tol})
-    return StaticGoal(density(res.x), float(res.fun), float(initial), k, int(res.nit), bool(res.success),
+    return StaticGoal(density(softmax(res.x)), float(res.fun), float(initial), k, int(res.nit), bool(res.success),
                       str(res.message), time.perf_counter() - started)
 
 
@@ -78,6 +79,21 @@ def scenario_static_goal(scenario, max_iter: int = 300) -> tuple:
     summary = {'L_final_frame': result.value, 'L_uniform': result.initial_value, 'iterations': result.nit,
                'success': result.success, 'message': result.message, 'runtime_s': result.runtime_s}
     return arrays, summary
+
+
+def write_static_goal(scenario, out_dir) -> tuple:
+    """Compute the static goal of a coverage scenario and write OUT/goal_density.npz (+ .json summary);
+    returns (npz path, summary). Used by `doc-swarm plan --static-goal` and by the launcher."""
+    arrays, summary = scenario_static_goal(scenario)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / 'goal_density.json').write_text(json.dumps(summary, indent=2) + '\n')
+    return save_goal_density(out / 'goal_density.npz', arrays), summary
+
+
+def describe(summary: dict) -> str:
+    return (f'static goal density (8.3): L(T_f) {summary["L_uniform"]:.4g} (uniform) -> '
+            f'{summary["L_final_frame"]:.4g}, {summary["iterations"]} iterations, {summary["runtime_s"]:.1f} s')
 
 
 def save_goal_density(path, arrays: dict) -> Path:
