@@ -46,6 +46,8 @@ control:
   rho0: 1.0                                   # chosen: agents feel obstacles within 1 km, twice the KDE bandwidth
   attraction: functional                      # beyond the paper, as quickstart: the law as printed let agents disperse (KL ratio 0.61 vs 0.20 on quickstart)
   support_pull: 1.0                           # beyond the paper, as quickstart (0 = the paper)
+  feedforward: true                           # beyond the paper, as quickstart: without it agents lag a plan that moves at their top speed
+  feedback_gain: 0.25                         # chosen: as quickstart
 planner:
   method: direct                              # seed 7.2.1: GMM + SQP; (7.6) acts on the GMM means, so direct only
   components: 3                               # seed 7.2.1: m = 3 mixture components (one per triangle vertex)

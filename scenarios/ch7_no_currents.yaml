@@ -40,6 +40,8 @@ control:
   rho0: 1.0                                   # chosen: agents feel obstacles within 1 km
   attraction: functional                      # beyond the paper, as quickstart: the law as printed let agents disperse (KL ratio 0.61 vs 0.20 on quickstart)
   support_pull: 1.0                           # beyond the paper, as quickstart (0 = the paper)
+  feedforward: true                           # beyond the paper, as quickstart: without it agents lag a plan that moves at their top speed
+  feedback_gain: 0.25                         # chosen: as quickstart
 planner:
   method: indirect                            # seed 7.2.3, Table 7.1: indirect DOC (best J, 67.16); --method direct gives Figs 7.11-7.12
   components: 6                               # seed 7.2.1: z = 6 for --method direct

@@ -40,6 +40,8 @@ control:
   rho0: 1.0                                   # chosen: agents feel obstacles within 1 km, twice the KDE bandwidth
   attraction: functional                      # beyond the paper, as quickstart: the law as printed (pointwise) let agents disperse (KL ratio 0.61 vs 0.20 measured on quickstart)
   support_pull: 1.0                           # beyond the paper, as quickstart (0 = the paper)
+  feedforward: true                           # beyond the paper, as quickstart: without it agents lag a plan that moves at their top speed
+  feedback_gain: 0.25                         # chosen: as quickstart
 planner:
   method: direct                              # seed 7.2.1: GMM + SQP (the direct method of 6.1); --method indirect also works
   components: 6                               # seed 7.2.1: z = 6 mixture components

@@ -44,6 +44,8 @@ control:
   rho0: 1.2                                   # chosen: twice the KDE bandwidth (the core's default rule)
   attraction: functional                      # beyond the paper, as quickstart: the law as printed let agents disperse (KL ratio 0.61 vs 0.20 on quickstart)
   support_pull: 1.0                           # beyond the paper, as quickstart (0 = the paper)
+  feedforward: true                           # beyond the paper, as quickstart: without it agents lag a plan that moves at their top speed
+  feedback_gain: 0.25                         # chosen: as quickstart
 planner:
   method: direct                              # seed 8.3: GMM with z = 6 components (the direct method of 6.1)
   components: 6                               # seed 8.3: z = 6

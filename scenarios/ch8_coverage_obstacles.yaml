@@ -53,6 +53,8 @@ control:
   sgd_w_b: 2.5                                # seed 8.3: stochastic gradient baseline w_b = 2.5
   attraction: functional                      # beyond the paper, as quickstart: the law as printed let agents disperse (KL ratio 0.61 vs 0.20 on quickstart)
   support_pull: 1.0                           # beyond the paper, as quickstart (0 = the paper)
+  feedforward: true                           # beyond the paper, as quickstart: without it agents lag a plan that moves at their top speed
+  feedback_gain: 0.25                         # chosen: as quickstart
 planner:
   method: indirect                            # chosen: the seed's direct method (z = 6 GMM) found no iterate within the speed bound after its first here (measured: J -0.10, sensors left at p0, 817 s); indirect: J -4.37 in 145 s. --method direct runs the seed's method
   components: 6                               # seed 8.3: z = 6 for --method direct

@@ -42,6 +42,48 @@ def test_plan_roundtrip(ros_node):
     assert (got.x_min, got.x_max, got.y_min, got.y_max) == (plan.x_min, plan.x_max, plan.y_min, plan.y_max)
 
 
+def _plan_velocity(plan, seed=1):
+    rng = np.random.default_rng(seed)
+    return codecs.PlanVelocity(times=plan.times, x_min=plan.x_min, x_max=plan.x_max, y_min=plan.y_min,
+                               y_max=plan.y_max, velocity=rng.normal(0.0, 0.3, (plan.density.shape[0] - 1, 2)
+                                                                      + plan.density.shape[1:]),
+                               version=plan.version)
+
+
+def test_plan_velocity_roundtrip_and_pairing(ros_node):
+    plan = _plan()
+    sent = _plan_velocity(plan)
+    got = codecs.decode_plan_velocity(_through_ros(ros_node, topics.PLAN_VELOCITY,
+                                                   codecs.encode_plan_velocity(sent)))
+    np.testing.assert_array_equal(got.velocity, sent.velocity)
+    np.testing.assert_array_equal(got.times, plan.times)
+    assert got.version == 3 and got.belongs_to(plan)
+    other = codecs.DensityPlan(plan.times, plan.x_min, plan.x_max, plan.y_min, plan.y_max, plan.density, version=4)
+    assert not got.belongs_to(other)
+    shifted = codecs.DensityPlan(plan.times + 1.0, plan.x_min, plan.x_max, plan.y_min, plan.y_max, plan.density,
+                                 version=3)
+    assert not got.belongs_to(shifted)
+
+
+def _drop_one_time(msg):
+    msg.data = list(msg.data[:6]) + list(msg.data[7:])
+    msg.layout.data_offset -= 1
+
+
+@pytest.mark.parametrize('mutate, error, words', [
+    (lambda m: setattr(m.layout.dim[1], 'label', 'axis'), codecs.LayoutError, 'labelled'),
+    (lambda m: setattr(m.layout.dim[1], 'size', 3), codecs.LayoutError, 'size 2'),
+    (lambda m: _set(m, HEADER + 1, float('nan')), codecs.NonFiniteError, 'non-finite'),
+    (lambda m: _set(m, 1, 0.5), codecs.FieldError, 'plan_version'),
+    (_drop_one_time, codecs.LayoutError, 'header must hold'),
+])
+def test_malformed_plan_velocity_rejected(mutate, error, words):
+    msg = codecs.encode_plan_velocity(_plan_velocity(_plan()))
+    mutate(msg)
+    with pytest.raises(error, match=words):
+        codecs.decode_plan_velocity(msg)
+
+
 def test_kernel_message_roundtrip(ros_node):
     rows = np.array([[0, 10.0, 1.5, -2.0, 0.3, 0.2], [7, 9.5, 100.0, 50.0, -3.0, 0.0]])
     msg = codecs.KernelMessage(kind=codecs.KIND_PUSH, sender_id=7, dest_id=0, sender_xy=(100.0, 50.0),

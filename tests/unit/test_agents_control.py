@@ -5,8 +5,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from doc_agents.control import (default_eta_doc, default_eta_goal, heading_error, integrator_velocity,
-                                repulsive_field, speed_command, turn_rate)
+from doc_agents.control import (default_eta_doc, default_eta_goal, feedforward_velocity, heading_error,
+                                integrator_velocity, repulsive_field, slide_along_obstacles, speed_command,
+                                turn_rate)
 from doc_agents.core import doc_potential, goal_potential
 from doc_agents.dynamics import clip_to_workspace, integrator_step, unicycle_step, wrap_angle
 from doc_planner.plan_field import PlanField
@@ -190,3 +191,19 @@ def test_functional_attraction_is_the_gradient_of_the_global_mismatch():
                                               plan.smoothed(h), 0.5, (), 1.0, 1.0, 1.0, 1.0)
         # discretisation (0.05 grid, filtered plan) limits agreement to ~1e-3 of the vector's size
         np.testing.assert_allclose(grad[0], n * fd, rtol=0, atol=2e-3 * np.linalg.norm(n * fd))
+
+
+def test_feedforward_velocity_adds_a_fixed_share_of_the_speed_along_the_descent():
+    plan_u = np.array([[1.0, 0.0], [0.0, 0.5], [0.3, 0.3]])
+    direction = np.array([[0.0, -7.0], [3.0, 4.0], [0.0, 0.0]])        # −∇U, any scale; last is flat
+    got = feedforward_velocity(plan_u, direction, np.array([2.0, 1.0, 1.0]), 0.25)
+    np.testing.assert_allclose(got, [[1.0, -0.5], [0.15, 0.7], [0.3, 0.3]])
+
+
+def test_slide_along_obstacles_drops_only_the_approach_inside_the_reach():
+    away = np.array([[1.0, 0.0], [1.0, 0.0], [0.0, 1.0], [0.6, 0.8]])   # ∇ρ: unit, away from the wall
+    velocity = np.array([[-2.0, 1.0], [-2.0, 1.0], [0.5, 0.5], [-0.6, -0.8]])
+    rho = np.array([0.5, 1.5, 0.2, 0.1])
+    got = slide_along_obstacles(velocity, rho, away, rho0=1.0)
+    # inside the reach and approaching: tangential part only; beyond it, or moving away: unchanged
+    np.testing.assert_allclose(got, [[0.0, 1.0], [-2.0, 1.0], [0.5, 0.5], [0.0, 0.0]], atol=1e-15)

@@ -112,14 +112,17 @@ def test_single_integrator_heads_straight_at_full_speed():
     np.testing.assert_allclose(core.kernel_rows()[0, 4], np.arctan2(8, 6), atol=1e-9)
 
 
-def swarm_run(attraction, n, plan_speed, hours, seed=3):
-    """N gossiping DOC agents started on ℘* (as a DOC plan starts on ℘0), ℘* moving along the diagonal."""
+def swarm_run(attraction, n, plan_speed, hours, seed=3, feedforward=False):
+    """N gossiping DOC agents started on ℘* (as a DOC plan starts on ℘0), ℘* moving along the diagonal;
+    its control field is that translation everywhere."""
     rng = np.random.default_rng(seed)
     times = np.arange(0.0, 9.0)
     means = np.column_stack([5.0 + plan_speed * times / np.sqrt(2)] * 2)
-    plan = PlanField(times, AXIS, AXIS, np.stack([gaussian_plan(m, 1.0).density[0] for m in means]))
+    velocity = np.full((times.size - 1, 2, AXIS.size, AXIS.size), plan_speed / np.sqrt(2))
+    plan = PlanField(times, AXIS, AXIS, np.stack([gaussian_plan(m, 1.0).density[0] for m in means]),
+                     velocity=velocity)
     cfg = AgentConfig(speed=1.0, control_dt=0.02, bandwidth=0.5, comm_radius=3.0, max_age=1.0,
-                      attraction=attraction)
+                      attraction=attraction, feedforward=feedforward)
     start = np.column_stack([rng.normal(5.0, 1.0, (n, 2)), rng.uniform(-np.pi, np.pi, n)])
     sim = SwarmSim([AgentCore(i, cfg, p, plan=plan, rng=r) for i, (p, r) in enumerate(zip(start, rng.spawn(n)))],
                    rng)
@@ -139,6 +142,22 @@ def test_swarm_gossips_and_follows_a_moving_plan():
     # attraction closer (0.78 km).
     assert gap_pointwise.max() < 2.0 and gap_functional.max() < 1.0
     assert gap_functional.max() < gap_pointwise.max()
+
+
+def test_feedforward_keeps_up_with_a_plan_moving_at_top_speed():
+    # ℘* moves at the agents' own speed (the planner saturates u at v_max): feedback alone falls
+    # behind for good (measured 2.39 km at 8 h), the plan's control fed forward keeps the swarm on it
+    # (0.36 km).
+    _, gap_feedback, _ = swarm_run('functional', 20, 1.0, 8.0)
+    _, gap_feedforward, spread = swarm_run('functional', 20, 1.0, 8.0, feedforward=True)
+    assert gap_feedback[-1] > 1.0, gap_feedback[-1]
+    assert gap_feedforward.max() < 0.5 and spread < 2.0, (gap_feedforward.max(), spread)
+
+
+def test_feedforward_needs_the_plans_velocity():
+    cfg = AgentConfig(feedforward=True)
+    with pytest.raises(ValueError, match='velocity'):
+        AgentCore(0, cfg, [1.0, 1.0, 0.0], plan=gaussian_plan([5.0, 5.0], 1.0))
 
 
 def test_functional_attraction_holds_a_static_plan():

@@ -133,3 +133,29 @@ def test_plan_field_rejects_inconsistent_shapes():
         PlanField(np.arange(3.0), np.arange(4.0), np.arange(5.0), np.zeros((3, 4, 5)))
     with pytest.raises(ValueError):
         PlanField(np.array([0.0, 0.0]), np.arange(4.0), np.arange(5.0), np.zeros((2, 5, 4)))
+
+
+def test_plan_control_is_piecewise_constant_in_time_and_bilinear_in_space():
+    rng = np.random.default_rng(6)
+    plan = make_plan(rng)
+    k = plan.times.size - 1
+    # An affine field per interval: bilinear interpolation reproduces it exactly between cell centres.
+    coef = rng.normal(size=(k, 2, 3))
+    yy, xx = np.meshgrid(plan.y, plan.x, indexing='ij')
+    velocity = np.stack([[c[0] + c[1] * xx + c[2] * yy for c in per] for per in coef])
+    field = PlanField(plan.times, plan.x, plan.y, plan.density, velocity=velocity)
+    pts = np.column_stack([rng.uniform(plan.x[0], plan.x[-1], 50), rng.uniform(plan.y[0], plan.y[-1], 50)])
+    for interval in range(k):
+        for t in (plan.times[interval], 0.5 * (plan.times[interval] + plan.times[interval + 1])):
+            expected = np.stack([coef[interval, d, 0] + coef[interval, d, 1] * pts[:, 0]
+                                 + coef[interval, d, 2] * pts[:, 1] for d in range(2)], axis=1)
+            np.testing.assert_allclose(field.control(pts, t), expected, rtol=1e-12, atol=1e-12)
+    # Outside the horizon the plan holds a frame: no control.
+    assert not field.control(pts, plan.times[-1]).any() and not field.control(pts, plan.times[0] - 1).any()
+    # Outside the rectangle of cell centres the position is clamped.
+    corner = np.array([[plan.x[0] - 5.0, plan.y[-1] + 5.0]])
+    np.testing.assert_allclose(field.control(corner, plan.times[0]), velocity[0][:, -1, 0][None])
+    with pytest.raises(ValueError, match='velocity'):
+        PlanField(plan.times, plan.x, plan.y, plan.density, velocity=velocity[:-1])
+    with pytest.raises(ValueError, match='no velocity'):
+        plan.control(pts, plan.times[0])

@@ -36,7 +36,7 @@ def with_change(path, value):
     keys = path.split('.')
     target = data
     for k in keys[:-1]:
-        target = target[int(k)] if isinstance(target, list) else target[k]
+        target = target[int(k)] if isinstance(target, list) else target.setdefault(k, {})
     last = keys[-1]
     if value is DELETE:
         del target[last]
@@ -94,6 +94,8 @@ def test_valid_scenario_converts_to_si():
     ('objective.coverage.heading', {'intervals': [[1.0, 0.5]]}, 'objective.coverage.heading.intervals[0]',
      'low < high'),
     ('planner.method', 'magic', 'planner.method', 'must be one of'),
+    ('control.feedforward', 'yes', 'control.feedforward', 'true or false'),
+    ('control.feedback_gain', -0.5, 'control.feedback_gain', 'non-negative'),
     ('seed', -4, 'seed', 'non-negative integer'),
     ('name', '', 'name', 'non-empty string'),
 ])

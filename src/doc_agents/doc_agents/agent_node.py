@@ -11,7 +11,8 @@ stats_period : int     ticks between /doc/agent_stats reports
 
 Per /clock tick t: integrate from the previous tick to t in control_dt steps (steering down the
 potential of the policy), gossip (beacon + push on the neighbourhood topic of its cell), publish its
-state stamped t. Gossip arrives on the 3×3 cell topics around it; the simulated radio drops what
+state stamped t. With ``control.feedforward`` a doc robot adopts a plan once it also holds that
+plan's /doc/plan/velocity (same plan_version). Gossip arrives on the 3×3 cell topics around it; the simulated radio drops what
 was sent out of range. Malformed messages are counted and dropped; the node keeps running.
 """
 from __future__ import annotations
@@ -23,7 +24,7 @@ from rclpy.node import Node
 from doc_msgs_py import topics
 from doc_msgs_py.runtime import spin_nodes
 from doc_msgs_py.codecs import (AgentState, DecodeError, KernelMessage, KeyValueReport, decode_clock,
-                                decode_kernel_message, decode_plan, encode_agent_state,
+                                decode_kernel_message, decode_plan, decode_plan_velocity, encode_agent_state,
                                 encode_kernel_message, encode_report)
 
 from .dynamics import wrap_angle
@@ -67,7 +68,8 @@ class AgentNode(Node):
         self.t = 0.0
         self._turn_rate = 0.0      # rad/s, mean over the last tick
         self.ticks = 0
-        self.malformed = {'gossip': 0, 'plan': 0, 'clock': 0}
+        self.malformed = {'gossip': 0, 'plan': 0, 'plan_velocity': 0, 'clock': 0}
+        self._received_plan = self._received_velocity = None
         cell = self.setup.scenario.agents.comm_radius
         self._cell_size = cell
         self._cell = None
@@ -79,6 +81,9 @@ class AgentNode(Node):
         self._stats_pub = self.create_publisher(topics.AGENT_STATS.msg_type, topics.AGENT_STATS.name,
                                                 topics.AGENT_STATS.qos)
         self.create_subscription(topics.PLAN.msg_type, topics.PLAN.name, self._on_plan, topics.PLAN.qos)
+        if self.feeds_forward:
+            self.create_subscription(topics.PLAN_VELOCITY.msg_type, topics.PLAN_VELOCITY.name,
+                                     self._on_plan_velocity, topics.PLAN_VELOCITY.qos)
         if own_clock:
             self.create_subscription(topics.CLOCK.msg_type, topics.CLOCK.name, self._on_clock, topics.CLOCK.qos)
         self._update_cells()
@@ -131,15 +136,45 @@ class AgentNode(Node):
                                 k.stamp / T, self.setup.rows_to_core(k.rows), k.digest)
         self._send(self.core.receive(message, self.t / T))
 
+    @property
+    def feeds_forward(self) -> bool:
+        return self.setup.config.policy == 'doc' and self.setup.config.feedforward
+
     def _on_plan(self, msg) -> None:
         try:
-            plan = decode_plan(msg)
+            self._received_plan = decode_plan(msg)
         except DecodeError as exc:
             self.malformed['plan'] += 1
             self.get_logger().error(f'rejected plan: {exc}')
             return
-        if self.core.set_plan(self.setup.plan_field(plan)):
-            self.get_logger().info(f'following plan v{plan.version}')
+        self._adopt_plan()
+
+    def _on_plan_velocity(self, msg) -> None:
+        try:
+            self._received_velocity = decode_plan_velocity(msg)
+        except DecodeError as exc:
+            self.malformed['plan_velocity'] += 1
+            self.get_logger().error(f'rejected plan velocity: {exc}')
+            return
+        self._adopt_plan()
+
+    def _adopt_plan(self) -> None:
+        """Follow the received plan — with its velocity when feeding forward (else wait for it)."""
+        plan, velocity = self._received_plan, self._received_velocity
+        if plan is None:
+            return
+        if self.feeds_forward:
+            if velocity is None or velocity.version != plan.version:
+                return                      # the other half of this plan version is on its way
+            if not velocity.belongs_to(plan):
+                self.malformed['plan_velocity'] += 1
+                self.get_logger().error(f'rejected plan velocity v{velocity.version}: grid or times differ '
+                                        f'from plan v{plan.version}')
+                return
+        else:
+            velocity = None
+        if self.core.set_plan(self.setup.plan_field(plan, velocity)):
+            self.get_logger().info(f'following plan v{plan.version}' + (' with its velocity' if velocity else ''))
 
     def _on_clock(self, msg) -> None:
         t = decode_clock(msg)

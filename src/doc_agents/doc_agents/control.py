@@ -130,6 +130,34 @@ def speed_command(v_c: float, distance=None, slow_radius: float = 0.0):
     return v_c * np.minimum(1.0, np.asarray(distance, dtype=float) / slow_radius)
 
 
+def feedforward_velocity(plan_control, direction, speed, feedback_gain: float):
+    """Desired velocity u*(x, t) + feedback_gain·speed·(−∇U)/‖∇U‖ (N, 2) (beyond the paper).
+
+    ``plan_control`` (N, 2) is the planner's own control field at the agents: advected by it, agents
+    move as the PDE moves ℘* — the feedback along −∇U (5.5) only corrects their deviation. Without
+    it, a plan that moves at the agents' top speed (the planner saturates u at v_max) leaves
+    feedback-only agents hours behind. A zero direction adds no feedback.
+    """
+    d = np.asarray(direction, dtype=float)
+    norm = np.linalg.norm(d, axis=-1, keepdims=True)
+    unit = np.divide(d, norm, out=np.zeros_like(d), where=norm > 0)
+    return np.asarray(plan_control, dtype=float) + feedback_gain * np.asarray(speed, dtype=float)[..., None] * unit
+
+
+def slide_along_obstacles(velocity, rho, away, rho0: float):
+    """``velocity`` (N, 2) without its component toward the nearest obstacle where ρ < ρ₀.
+
+    ``rho`` (N,) and ``away`` (N, 2) are ρ and ∇ρ of (5.4). The feed-forward velocity comes from a
+    grid plan that is blind to an obstacle's exact edge; within the repulsion's reach the agent keeps
+    only the tangential part of it (and whatever the feedback's repulsion adds), so it can still
+    pass a gap but never drives into a wall.
+    """
+    v = np.asarray(velocity, dtype=float)
+    n = np.asarray(away, dtype=float)
+    approach = np.minimum(np.einsum('ij,ij->i', v, n), 0.0)
+    return v - np.where(np.asarray(rho) < rho0, approach, 0.0)[:, None] * n
+
+
 def integrator_velocity(direction, speed):
     """Single-integrator command: ``speed`` (≤ v_max, scalar or (N,)) along ``direction`` (N, 2) = −∇U;
     zero where the direction vanishes."""

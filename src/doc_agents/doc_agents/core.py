@@ -14,7 +14,10 @@ Per control step τ (``control_dt``, the paper's 3 s) of :meth:`AgentCore.step`:
    :func:`~doc_agents.control.mismatch_gradient`); measured to hold a static plan's spread where
    the pointwise law (5.1) lets constant-speed agents disperse (see tests/unit/test_agents_core.py).
    ``sgd`` / ``assignment``: ∇U of U = w_a‖s − q‖ + w_b·U_rep at the current position;
-3. steer along −∇U: unicycle with (7.5) at constant speed, single integrator at speed v_max;
+3. steer along −∇U: unicycle with (7.5) at constant speed, single integrator at speed v_max.
+   ``feedforward`` (beyond the paper, ``doc``): steer along u*(x, τ) + feedback_gain·speed·(−∇U)/‖∇U‖
+   instead, u* the planner's control field (:func:`~doc_agents.control.feedforward_velocity`); the
+   single integrator then moves at that velocity's speed, saturated at v_max;
 4. integrate the dynamics (:mod:`doc_agents.dynamics`) and clip into the workspace if ``bounds``.
 
 A ``doc`` agent without a plan yet stays put (speed 0) and reports ``waiting_for_plan``; placed
@@ -29,11 +32,13 @@ import numpy as np
 
 from .control import (DEFAULT_W_A, DEFAULT_W_R, SGD_W_A, SGD_W_B, attractive_potential,
                       attractive_potential_gradient, combined_potential, default_eta_doc,
-                      default_eta_functional, default_eta_goal, goal_attraction, integrator_velocity,
+                      default_eta_functional, default_eta_goal, feedforward_velocity, goal_attraction,
+                      integrator_velocity, slide_along_obstacles,
                       mismatch_gradient, repulsive_field, speed_command, turn_rate)
 from .dynamics import clip_to_workspace, integrator_step, unicycle_step
 from .gossip import VARIANTS, GossipAgent, GossipConfig, InProcessRadio, gossip_round
 from doc_planner.kde import kde, predict_centres
+from doc_planner.obstacles import obstacle_distance
 from .kernel_set import ID, SPEED, STAMP, THETA, X, Y
 
 MODELS = ('unicycle', 'single_integrator')
@@ -53,8 +58,10 @@ class AgentConfig:
     of (7.5), None = 1/control_dt. slow_radius: optional slow-down near a goal (0 = off).
     attraction: 'pointwise' = (5.1) as printed (default), 'functional' = gradient of the global
     mismatch (module docstring). support_pull: weight of the pull toward the plan's support for
-    agents outside it (beyond the paper, 0 = off; :func:`support_pull_gradient`). dead_reckoning: predict kernels from their stamp (True) or only
-    over δt. bounds: workspace
+    agents outside it (beyond the paper, 0 = off; :func:`support_pull_gradient`). dead_reckoning:
+    predict kernels from their stamp (True) or only over δt. feedforward: steer along the plan's
+    control field plus feedback (beyond the paper; needs a plan with ``velocity``), feedback_gain the
+    feedback's share of the speed. bounds: workspace
     (x_min, x_max, y_min, y_max) to clip positions into, or None. gossip_variant: see
     :data:`doc_agents.gossip.VARIANTS`.
     """
@@ -81,6 +88,8 @@ class AgentConfig:
     attraction: str = 'pointwise'
     support_pull: float = 0.0
     dead_reckoning: bool = True
+    feedforward: bool = False
+    feedback_gain: float = 0.5
     bounds: tuple | None = None
     gossip_variant: str = 'push_pull'
 
@@ -224,6 +233,14 @@ def advance(config: AgentConfig, state: SwarmState, t: float, dt: float, plan=No
             continue
         direction, dist = _direction(config, state, tau, plan, obstacles, goals, smoothed_plan, support)
         speed = np.where(go, np.broadcast_to(speed_command(config.speed, dist, config.slow_radius), (n,)), 0.0)
+        if config.policy == 'doc' and config.feedforward:
+            plan_control = plan.control(state.poses[:, :2], tau)
+            if obstacles:
+                rho, away = obstacle_distance(state.poses[:, :2], obstacles)
+                plan_control = slide_along_obstacles(plan_control, rho, away, config.influence_distance)
+            direction = feedforward_velocity(plan_control, direction, speed, config.feedback_gain)
+            if config.model == 'single_integrator':     # the plan's speed, saturated at v_max
+                speed = np.minimum(speed, np.linalg.norm(direction, axis=1))
         if config.model == 'unicycle':
             omega = np.where(go, turn_rate(state.poses[:, 2], direction, config.max_turn_rate, h,
                                            config.heading_gain), 0.0)
@@ -308,6 +325,8 @@ class AgentCore:
         """Adopt ``plan`` unless it is older (lower ``version``) than the current one; True if adopted."""
         if plan is None or (self.plan is not None and plan.version < self.plan.version):
             return False
+        if self.config.policy == 'doc' and self.config.feedforward and plan.velocity is None:
+            raise ValueError('control.feedforward needs a plan with its velocity field')
         self.plan = plan
         self.smoothed_plan = plan.smoothed(self.config.bandwidth) if self.config.attraction == 'functional' \
             else None

@@ -48,12 +48,17 @@ class SwarmSetup:
                          obstacles=self.obstacles, goal=goal, moving=self.baseline.moving,
                          rng=seeded_rng(self.scenario.seed, f'agent/{robot_id}'), drift=self.drift())
 
-    def plan_field(self, plan) -> PlanField:
-        """A decoded DensityPlan (SI) as a PlanField in scenario units. One object per plan version,
-        so the agents of one host share it (and are stepped together, :func:`core.step_cores`)."""
+    def plan_field(self, plan, velocity=None) -> PlanField:
+        """A decoded DensityPlan (SI) — with its PlanVelocity if given — as a PlanField in scenario
+        units. One object per plan version, so the agents of one host share it (and are stepped
+        together, :func:`core.step_cores`)."""
+        if velocity is not None and not velocity.belongs_to(plan):
+            raise ValueError(f'plan velocity v{velocity.version} does not match plan v{plan.version} '
+                             '(version, grid or times)')
         if plan.version not in self._plans:
+            u = None if velocity is None else velocity.velocity * self.T / self.L
             self._plans[plan.version] = PlanField(plan.times / self.T, plan.x / self.L, plan.y / self.L,
-                                                  plan.density * self.L ** 2, version=plan.version)
+                                                  plan.density * self.L ** 2, version=plan.version, velocity=u)
         return self._plans[plan.version]
 
     # SI (wire) ↔ scenario units (core) for kernel rows ⟨id, stamp, x, y, θ, v⟩
@@ -106,7 +111,8 @@ def swarm_setup(scenario: Scenario, policy: str | None = None, gossip_variant: s
         lookahead=a.lookahead / T, control_dt=s.time.control_dt / T, w_a=c.w_a, w_r=c.w_r,
         eta=c.eta, rho0=None if c.rho0 is None else c.rho0 / L, goal_w_a=c.sgd_w_a, goal_w_b=c.sgd_w_b, policy=policy,
         max_age=min(a.max_kernel_age, MAX_AGE_TICKS * s.time.tick) / T, bounds=bounds,
-        attraction=c.attraction, support_pull=c.support_pull, gossip_variant=gossip_variant)
+        attraction=c.attraction, support_pull=c.support_pull, feedforward=c.feedforward,
+        feedback_gain=c.feedback_gain, gossip_variant=gossip_variant)
     goal = baseline_goal(s, policy, goal_density)
     baseline = baseline_plan(policy, a.count, s.seed, bounds, scaled_gmm(s.initial, L), goal=goal,
                              obstacles=obstacles, clearance=clearance)

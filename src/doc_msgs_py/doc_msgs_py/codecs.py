@@ -8,6 +8,9 @@ Wire formats (std_msgs/Float64MultiArray keeps ``data[:layout.data_offset]`` as 
 * density plan — dims ``t, y, x`` (sizes K+1, ny, nx; row-major strides); header
   ``[format=1, plan_version, x_min, x_max, y_min, y_max, t_0 … t_K]`` (m, s); data after the header is
   ℘*(x, t_k) in 1/m² at cell centres (cell i, j centred at x_min + (j + ½)dx, y_min + (i + ½)dy).
+* plan velocity — dims ``interval, component, y, x`` (sizes K, 2, ny, nx); the plan's header
+  (same grid, times and plan_version as the density plan it belongs to); data the planner's control
+  u*(x, t) in m/s (components x, y; currents excluded) on interval [t_k, t_{k+1}) at the cell centres.
 * kernel message (gossip) — dims ``kernel, field`` (sizes n, 6); header
   ``[format=1, kind, sender_id, dest_id, sender_x, sender_y, stamp, digest_count, digest_hash]``;
   rows ⟨id, stamp, x, y, θ, v⟩ (–, s, m, m, rad, m/s). kind 0 beacon, 1 push, 2 reply; dest_id −1 =
@@ -157,7 +160,7 @@ def _checked_layout(msg: Float64MultiArray, labels, what: str):
 
 def encode_plan(plan: DensityPlan) -> Float64MultiArray:
     density = np.asarray(plan.density, dtype=float)
-    header = [FORMAT_VERSION, float(plan.version), plan.x_min, plan.x_max, plan.y_min, plan.y_max]
+    header = _plan_header(plan)
     msg = Float64MultiArray()
     msg.layout.dim = _dims(('t', 'y', 'x'), density.shape)
     msg.layout.data_offset = len(header) + len(plan.times)
@@ -165,33 +168,44 @@ def encode_plan(plan: DensityPlan) -> Float64MultiArray:
     return msg
 
 
+def _check_plan_sizes(frames: int, ny: int, nx: int, what: str) -> None:
+    if min(frames, ny, nx) < 1:
+        raise LayoutError(f'{what}: every dimension must be at least 1, got {frames}, y={ny}, x={nx}')
+    if nx > MAX_GRID_CELLS_PER_AXIS or ny > MAX_GRID_CELLS_PER_AXIS or frames > MAX_PLAN_FRAMES \
+            or frames * ny * nx > MAX_PLAN_VALUES:
+        raise SizeError(f'{what}: absurd size {frames} frames, y={ny}, x={nx}')
+
+
+def _plan_header(plan) -> list:
+    return [FORMAT_VERSION, float(plan.version), plan.x_min, plan.x_max, plan.y_min, plan.y_max]
+
+
+def _decode_plan_header(header: np.ndarray, n_times: int, what: str) -> dict:
+    """The shared header of /doc/plan and /doc/plan/velocity → DensityPlan/PlanVelocity fields."""
+    if header.size != len(PLAN_HEADER) + n_times:
+        raise LayoutError(f'{what}: header must hold {len(PLAN_HEADER)} fields + {n_times} times, '
+                          f'got {header.size} values')
+    if header[0] != FORMAT_VERSION:
+        raise FieldError(f'{what}: unsupported format {header[0]!r}, expected {FORMAT_VERSION}')
+    version = header[1]
+    if version != int(version) or version < 0:
+        raise FieldError(f'{what}: plan_version must be a non-negative integer, got {version!r}')
+    x_min, x_max, y_min, y_max = header[2:6]
+    if not (x_max > x_min and y_max > y_min):
+        raise FieldError(f'{what}: empty workspace x=[{x_min}, {x_max}], y=[{y_min}, {y_max}]')
+    times = header[6:]
+    if np.any(np.diff(times) <= 0):
+        raise FieldError(f'{what}: times must be strictly increasing, got {times.tolist()}')
+    return dict(times=times.copy(), x_min=float(x_min), x_max=float(x_max), y_min=float(y_min),
+                y_max=float(y_max), version=int(version))
+
+
 def decode_plan(msg: Float64MultiArray) -> DensityPlan:
     dims = msg.layout.dim
     if len(dims) == 3:
-        k1, ny, nx = (int(d.size) for d in dims)
-        if min(k1, ny, nx) < 1:
-            raise LayoutError(f'plan: every dimension must be at least 1, got t={k1}, y={ny}, x={nx}')
-        if nx > MAX_GRID_CELLS_PER_AXIS or ny > MAX_GRID_CELLS_PER_AXIS or k1 > MAX_PLAN_FRAMES \
-                or k1 * ny * nx > MAX_PLAN_VALUES:
-            raise SizeError(f'plan: absurd size t={k1}, y={ny}, x={nx}')
+        _check_plan_sizes(*(int(d.size) for d in dims), 'plan')
     header, density = _checked_layout(msg, ('t', 'y', 'x'), 'plan')
-    k1 = density.shape[0]
-    if header.size != len(PLAN_HEADER) + k1:
-        raise LayoutError(f'plan: header must hold {len(PLAN_HEADER)} fields + {k1} times, '
-                          f'got {header.size} values')
-    if header[0] != FORMAT_VERSION:
-        raise FieldError(f'plan: unsupported format {header[0]!r}, expected {FORMAT_VERSION}')
-    version = header[1]
-    if version != int(version) or version < 0:
-        raise FieldError(f'plan: plan_version must be a non-negative integer, got {version!r}')
-    x_min, x_max, y_min, y_max = header[2:6]
-    if not (x_max > x_min and y_max > y_min):
-        raise FieldError(f'plan: empty workspace x=[{x_min}, {x_max}], y=[{y_min}, {y_max}]')
-    times = header[6:]
-    if np.any(np.diff(times) <= 0):
-        raise FieldError(f'plan: times must be strictly increasing, got {times.tolist()}')
-    plan = DensityPlan(times=times.copy(), x_min=float(x_min), x_max=float(x_max), y_min=float(y_min),
-                       y_max=float(y_max), density=density.copy(), version=int(version))
+    plan = DensityPlan(density=density.copy(), **_decode_plan_header(header, density.shape[0], 'plan'))
     most_negative = float(density.min()) * plan.cell_area
     if most_negative < -DENSITY_TOLERANCE:
         raise DensityError(f'plan: negative density {density.min():.3g} 1/m² (mass {most_negative:.3g})')
@@ -200,6 +214,50 @@ def decode_plan(msg: Float64MultiArray) -> DensityPlan:
     if abs(mass[worst] - 1.0) > DENSITY_TOLERANCE:
         raise DensityError(f'plan: frame {worst} integrates to {mass[worst]:.9g}, not 1')
     return plan
+
+
+@dataclass(frozen=True)
+class PlanVelocity:
+    """The planner's control u*(x, t) of plan ``version``: ``velocity`` (K, 2, ny, nx) in m/s on
+    interval [t_k, t_{k+1}), on the grid and ``times`` (K+1,) of that plan."""
+
+    times: np.ndarray
+    x_min: float
+    x_max: float
+    y_min: float
+    y_max: float
+    velocity: np.ndarray
+    version: int = 0
+
+    def belongs_to(self, plan: DensityPlan) -> bool:
+        """Same version, grid and times as ``plan``."""
+        return (self.version == plan.version and self.velocity.shape[2:] == plan.density.shape[1:]
+                and self.velocity.shape[0] + 1 == plan.density.shape[0]
+                and np.allclose(self.times, plan.times)
+                and np.allclose([self.x_min, self.x_max, self.y_min, self.y_max],
+                                [plan.x_min, plan.x_max, plan.y_min, plan.y_max]))
+
+
+def encode_plan_velocity(plan: PlanVelocity) -> Float64MultiArray:
+    velocity = np.asarray(plan.velocity, dtype=float)
+    header = _plan_header(plan)
+    msg = Float64MultiArray()
+    msg.layout.dim = _dims(('interval', 'component', 'y', 'x'), velocity.shape)
+    msg.layout.data_offset = len(header) + len(plan.times)
+    msg.data = np.concatenate([header, np.asarray(plan.times, float), velocity.ravel()]).tolist()
+    return msg
+
+
+def decode_plan_velocity(msg: Float64MultiArray) -> PlanVelocity:
+    dims = msg.layout.dim
+    if len(dims) == 4:
+        k, components, ny, nx = (int(d.size) for d in dims)
+        if components != 2:
+            raise LayoutError(f'plan velocity: component dimension must have size 2, got {components}')
+        _check_plan_sizes(k, ny, nx, 'plan velocity')
+    header, velocity = _checked_layout(msg, ('interval', 'component', 'y', 'x'), 'plan velocity')
+    return PlanVelocity(velocity=velocity.copy(),
+                        **_decode_plan_header(header, velocity.shape[0] + 1, 'plan velocity'))
 
 
 def encode_plan_frame_grid(plan: DensityPlan, k: int, stamp: float = 0.0) -> OccupancyGrid:

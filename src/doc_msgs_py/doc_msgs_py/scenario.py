@@ -128,6 +128,8 @@ class ControlSpec:
     sgd_w_b: float
     attraction: str          # 'pointwise' = (5.1) as printed; 'functional' = gradient of ∫½(℘̂ − ℘*)²
     support_pull: float      # weight of the pull back toward ℘*'s support (0 = off, the paper)
+    feedforward: bool = False    # steer along the planner's u*(x, t) plus feedback (False = the paper)
+    feedback_gain: float = 0.25  # with feedforward: share of the speed given to the −∇U direction
 
 
 @dataclass(frozen=True)
@@ -205,6 +207,12 @@ def _non_negative(value, key: str) -> float:
     if v < 0:
         raise ScenarioError(key, f'must be non-negative, got {value!r}')
     return v
+
+
+def _boolean(value, key: str) -> bool:
+    if not isinstance(value, bool):
+        raise ScenarioError(key, f'must be true or false, got {value!r}')
+    return value
 
 
 def _positive_int(value, key: str, maximum: int | None = None) -> int:
@@ -372,6 +380,8 @@ def parse_scenario(data, source: str = '') -> Scenario:
         attraction=_choice(_get(ctl, 'attraction', 'control', 'pointwise'), 'control.attraction',
                            ('pointwise', 'functional')),
         support_pull=_non_negative(_get(ctl, 'support_pull', 'control', 0.0), 'control.support_pull'),
+        feedforward=_boolean(_get(ctl, 'feedforward', 'control', False), 'control.feedforward'),
+        feedback_gain=_non_negative(_get(ctl, 'feedback_gain', 'control', 0.25), 'control.feedback_gain'),
     )
     pl = data.get('planner') or {}
     planner = PlannerSpec(

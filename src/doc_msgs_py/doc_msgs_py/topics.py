@@ -63,6 +63,11 @@ class TopicSpec:
 PLAN = TopicSpec('/doc/plan', Float64MultiArray, LATCHED, 'planner', 'agents, monitor, launcher',
                  'optimal density plan ℘*(x, t_k), k = 0..K; dims (t, y, x), header with grid and '
                  'times (see doc_msgs_py.codecs.encode_plan); 1/m², s, m')
+PLAN_VELOCITY = TopicSpec('/doc/plan/velocity', Float64MultiArray, LATCHED, 'planner',
+                          'agents with control.feedforward',
+                          "the planner's control u*(x, t) of the plan of the same plan_version, per plan "
+                          'interval; dims (interval, component, y, x), the plan\'s header '
+                          '(see doc_msgs_py.codecs.encode_plan_velocity); m/s, currents excluded')
 PLAN_CURRENT = TopicSpec('/doc/plan/current', OccupancyGrid, LATCHED, 'planner', 'rviz, Foxglove',
                          'plan frame nearest the current time, scaled 0..100, for visualisation')
 PLANNER_STATUS = TopicSpec('/doc/planner/status', DiagnosticArray, LATCHED, 'planner', 'launcher',
@@ -93,7 +98,7 @@ def gossip_cell_topic(cx: int, cy: int) -> str:
     return GOSSIP_CELL.resolve(cx=index(int(cx)), cy=index(int(cy)))
 
 
-ALL_TOPICS = (PLAN, PLAN_CURRENT, PLANNER_STATUS, CLOCK, AGENT_STATE, GOSSIP_CELL, AGENT_STATS, SCORE)
+ALL_TOPICS = (PLAN, PLAN_VELOCITY, PLAN_CURRENT, PLANNER_STATUS, CLOCK, AGENT_STATE, GOSSIP_CELL, AGENT_STATS, SCORE)
 
 
 def topic_table_markdown() -> str:

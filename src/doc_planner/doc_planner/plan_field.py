@@ -6,6 +6,10 @@ frame holds). Outside the rectangle of cell centres the position is clamped per 
 held constant and the gradient component along a clamped axis is zero. The gradient is the exact
 gradient of this piecewise-bilinear interpolant (discontinuous across cell edges, like any bilinear
 field).
+
+The optional ``velocity`` is the planner's control u*(x, t) (currents excluded) per plan interval
+[t_k, t_{k+1}): piecewise constant in time, as the planner integrates it, and bilinear in space like
+the density (:meth:`PlanField.control`).
 """
 from __future__ import annotations
 
@@ -42,14 +46,15 @@ def _uniform_step(axis: np.ndarray):
 class PlanField:
     """℘* frames ``density`` (K+1, ny, nx) at ``times`` (K+1,) on cell centres ``x`` (nx,), ``y`` (ny,).
 
-    Units are the caller's (density in 1/L²). ``version`` identifies the plan (replanning: agents
-    switch to a newer version as a whole).
+    Units are the caller's (density in 1/L², velocity in L/T). ``version`` identifies the plan
+    (replanning: agents switch to a newer version as a whole). ``velocity`` (K, 2, ny, nx) or None.
     """
     times: np.ndarray
     x: np.ndarray
     y: np.ndarray
     density: np.ndarray
     version: int = 0
+    velocity: np.ndarray | None = None
     max_density: float = field(init=False)
     _steps: tuple = field(init=False, repr=False, compare=False)
     _derived: dict = field(init=False, repr=False, compare=False)   # memo of smoothed/support fields
@@ -69,6 +74,11 @@ class PlanField:
                 raise ValueError(f'plan {name} must be strictly increasing')
         if not np.isfinite(self.density).all():
             raise ValueError('plan density must be finite')
+        if self.velocity is not None:
+            set_(self, 'velocity', np.asarray(self.velocity, dtype=float))
+            if k < 2 or self.velocity.shape != (k - 1, 2, ny, nx) or not np.isfinite(self.velocity).all():
+                raise ValueError(f'plan velocity must be finite with shape {(k - 1, 2, ny, nx)} '
+                                 f'(one field per interval), got {self.velocity.shape}')
         set_(self, 'max_density', float(self.density.max()))
         set_(self, '_steps', (_uniform_step(self.x), _uniform_step(self.y)))
         set_(self, '_derived', {})
@@ -142,6 +152,22 @@ class PlanField:
         dy = ((1 - fx) * (v01 - v00) + fx * (v11 - v10)) / wy
         grad = np.column_stack([np.where(in_x, dx, 0.0), np.where(in_y, dy, 0.0)])
         return value, grad
+
+    def control(self, points, t: float):
+        """u*(points, t) (N, 2): the planner's control on the interval [t_k, t_{k+1}) holding scalar
+        ``t``, bilinear in space with positions clamped to the rectangle of cell centres. Zero outside
+        [t_0, t_K): the plan holds its first frame before and its goal frame after. Needs ``velocity``."""
+        if self.velocity is None:
+            raise ValueError('this plan carries no velocity field')
+        pts = np.asarray(points, dtype=float).reshape(-1, 2)
+        if not self.times[0] <= float(t) < self.times[-1]:
+            return np.zeros_like(pts)
+        k = min(int(np.searchsorted(self.times, float(t), side='right')) - 1, self.velocity.shape[0] - 1)
+        ix, fx, _, _ = _bracket(self.x, pts[:, 0], self._steps[0])
+        iy, fy, _, _ = _bracket(self.y, pts[:, 1], self._steps[1])
+        u = self.velocity[k]                                     # (2, ny, nx)
+        return ((1 - fy) * ((1 - fx) * u[:, iy, ix] + fx * u[:, iy, ix + 1])
+                + fy * ((1 - fx) * u[:, iy + 1, ix] + fx * u[:, iy + 1, ix + 1])).T
 
     def value(self, points, t):
         """℘*(points, t) (N,)."""

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from doc_msgs_py.codecs import DensityPlan
+from doc_msgs_py.codecs import DensityPlan, PlanVelocity
 
 PLAN_ARRAYS = ('t', 'x', 'y', 'density', 'velocity', 'obstacle_mask')
 
@@ -40,3 +40,10 @@ def arrays_to_density_plan(arrays: dict, version: int = 0) -> DensityPlan:
     return DensityPlan(times=np.asarray(arrays['t'], float), x_min=float(x[0] - dx / 2),
                        x_max=float(x[-1] + dx / 2), y_min=float(y[0] - dy / 2), y_max=float(y[-1] + dy / 2),
                        density=np.asarray(arrays['density'], float), version=version)
+
+
+def arrays_to_plan_velocity(arrays: dict, version: int = 0) -> PlanVelocity:
+    """PlanVelocity (the control u*, m/s) from plan.npz arrays, on the grid of :func:`arrays_to_density_plan`."""
+    plan = arrays_to_density_plan(arrays, version)
+    return PlanVelocity(times=plan.times, x_min=plan.x_min, x_max=plan.x_max, y_min=plan.y_min,
+                        y_max=plan.y_max, velocity=np.asarray(arrays['velocity'], float), version=version)

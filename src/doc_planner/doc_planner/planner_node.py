@@ -8,7 +8,8 @@ method : str        'indirect' | 'direct' | '' (the scenario's planner.method)
 plan_version : int  version stamped on the plan (agents switch to a newer version cleanly)
 save_dir : str      also write plan.npz / plan.json there (the launcher's run directory)
 
-Publishes /doc/planner/status (latched) while solving and when done or failed; a planning failure
+Publishes the plan's control field u*(x, t) on /doc/plan/velocity (latched, same plan_version) for
+agents that feed it forward. Publishes /doc/planner/status (latched) while solving and when done or failed; a planning failure
 is reported there with its reason and logged, the node keeps running. /doc/plan/current carries
 the frame nearest the sim time for rviz/Foxglove.
 """
@@ -24,8 +25,8 @@ from rcl_interfaces.msg import ParameterDescriptor
 from doc_msgs_py import topics
 from doc_msgs_py.runtime import spin_nodes
 from doc_msgs_py.codecs import (KeyValueReport, decode_clock, encode_plan, encode_plan_frame_grid,
-                                encode_report)
-from doc_planner.plan_io import arrays_to_density_plan, load_plan_arrays, save_plan
+                                encode_plan_velocity, encode_report)
+from doc_planner.plan_io import arrays_to_density_plan, arrays_to_plan_velocity, load_plan_arrays, save_plan
 
 
 class PlannerNode(Node):
@@ -38,6 +39,8 @@ class PlannerNode(Node):
         self.declare_parameter('plan_version', 0, describe('version stamped on the published plan'))
         self.declare_parameter('save_dir', '', describe('also write plan.npz and plan.json here'))
         self._plan_pub = self.create_publisher(topics.PLAN.msg_type, topics.PLAN.name, topics.PLAN.qos)
+        self._velocity_pub = self.create_publisher(topics.PLAN_VELOCITY.msg_type, topics.PLAN_VELOCITY.name,
+                                                   topics.PLAN_VELOCITY.qos)
         self._status_pub = self.create_publisher(topics.PLANNER_STATUS.msg_type, topics.PLANNER_STATUS.name,
                                                  topics.PLANNER_STATUS.qos)
         self._frame_pub = self.create_publisher(topics.PLAN_CURRENT.msg_type, topics.PLAN_CURRENT.name,
@@ -65,6 +68,8 @@ class PlannerNode(Node):
             if self.get_parameter('save_dir').value:
                 save_plan(self.get_parameter('save_dir').value, arrays, summary)
             plan = arrays_to_density_plan(arrays, version=version)
+            # velocity first: an agent that feeds it forward adopts the plan once it holds both
+            self._velocity_pub.publish(encode_plan_velocity(arrays_to_plan_velocity(arrays, version=version)))
             self._plan_pub.publish(encode_plan(plan))
         except Exception as exc:  # a failed plan is a status, not a crash
             self.get_logger().error(f'planning failed: {exc}')
