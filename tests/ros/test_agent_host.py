@@ -35,3 +35,30 @@ def test_host_runs_each_robot_as_its_own_node(tmp_path, processes, ros_node):
     # A placed static deployment ('uniform') holds still: same position at every tick.
     for i in (1, 2, 3):
         assert len({(s.x, s.y) for s in states[i]}) == 1 and states[i][-1].speed == 0.0
+
+
+def test_hosted_and_standalone_robots_gossip_with_each_other(tmp_path, processes, ros_node):
+    """Robots 0-2 in one agent_host (its shared HostRadio), robot 3 in its own process: every robot
+    comes to know all four kernels — hosted ↔ hosted, hosted ↔ standalone, in both directions."""
+    from tests.ros.test_agents_lockstep import _plan
+    scenario = dict(SCENARIO, agents=dict(SCENARIO['agents'], count=4))
+    path = tmp_path / 'four_doc.yaml'
+    path.write_text(yaml.safe_dump(scenario))
+    stats = {}
+    ros_node.create_subscription(topics.AGENT_STATS.msg_type, topics.AGENT_STATS.name,
+                                 lambda m: stats.__setitem__(codecs.decode_report(m).name, codecs.decode_report(m)),
+                                 topics.AGENT_STATS.qos)
+    processes('planner', ros2_run_command('doc_planner', 'planner', ros_args=['-p', f'plan_file:={_plan(tmp_path)}']))
+    common = ['-p', f'scenario:={path}', '-p', 'stats_period:=2']
+    host = processes('host', ros2_run_command('doc_agents', 'agent_host', ros_args=[
+        '-p', 'first_robot_id:=0', '-p', 'count:=3', *common]))
+    alone = processes('agent_3', ros2_run_command('doc_agents', 'agent', ros_args=[
+        '-r', '__ns:=/robot_3', '-p', 'robot_id:=3', *common]))
+    assert spin_until(ros_node, lambda: all(ros_node.count_publishers(topics.AGENT_STATE.resolve(robot_id=i)) == 1
+                                            for i in range(4)), timeout=60), host.log_tail()
+    processes('sim_clock', ros2_run_command('doc_agents', 'sim_clock', ros_args=[
+        '-p', f'scenario:={path}', '-p', 'expected_agents:=4']))
+    everyone = lambda: all(f'robot_{i}' in stats and stats[f'robot_{i}'].values['kernels_known'] == 4
+                           for i in range(4))
+    assert spin_until(ros_node, everyone, timeout=180), (stats, host.log_tail(), alone.log_tail())
+    assert all(stats[f'robot_{i}'].values['malformed_gossip'] == 0 for i in range(4))

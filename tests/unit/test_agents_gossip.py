@@ -179,3 +179,12 @@ def test_overhearing_is_faster_in_rounds():
             res = simulate_gossip(pos, 2.5, np.random.default_rng(seed), variant=variant)
             rounds[variant].append(res.rounds_to_full_knowledge)
     assert np.mean(rounds['overhear']) < np.mean(rounds['push_pull']), rounds
+
+
+def test_host_radio_hands_broadcasts_to_every_other_listener_and_directed_messages_to_the_addressee():
+    from doc_agents.host_radio import recipients
+    listeners = [3, 4, 5]
+    assert recipients(4, -1, listeners, overhear=False) == [3, 5]           # beacon: not back to its sender
+    assert recipients(9, 5, listeners, overhear=False) == [5]               # push/reply: its addressee only
+    assert recipients(9, 7, listeners, overhear=False) == []                # addressee elsewhere
+    assert recipients(4, 5, listeners, overhear=True) == [3, 5]             # a radio that overhears

@@ -10,7 +10,8 @@ goal_density : str     sgd/assignment on a coverage scenario: goal_density.npz (
 stats_period : int     ticks between /doc/agent_stats reports
 
 Per /clock tick t: integrate from the previous tick to t in control_dt steps (steering down the
-potential of the policy), gossip (beacon + push on the neighbourhood topic of its cell), publish its
+potential of the policy), gossip (beacon + push on the neighbourhood topic of its cell; doc only, the
+baselines never use ℘̂), publish its
 state stamped t. With ``control.feedforward`` a doc robot adopts a plan once it also holds that
 plan's /doc/plan/velocity (same plan_version). Gossip arrives on the 3×3 cell topics around it; the simulated radio drops what
 was sent out of range. Malformed messages are counted and dropped; the node keeps running.
@@ -47,9 +48,11 @@ def shared_setup(scenario_name: str, policy: str, variant: str, goal_density: st
 
 class AgentNode(Node):
     """``own_clock=False``: the node does not subscribe to /clock; its host steps it
-    (:func:`doc_agents.host_node.step_together`), batching the control of all hosted robots."""
+    (:func:`doc_agents.host_node.step_together`), batching the control of all hosted robots.
+    ``radio``: its host's :class:`~doc_agents.host_radio.HostRadio`, which then receives the
+    neighbourhood topics for it (one subscription per host, not per robot); it still publishes its own."""
 
-    def __init__(self, robot_id: int | None = None, own_clock: bool = True, **node_kwargs):
+    def __init__(self, robot_id: int | None = None, own_clock: bool = True, radio=None, **node_kwargs):
         name_space = {} if robot_id is None else {'namespace': f'/robot_{robot_id}'}
         super().__init__('agent', **name_space, **node_kwargs)
         d = lambda text: ParameterDescriptor(description=text)  # noqa: E731
@@ -75,6 +78,7 @@ class AgentNode(Node):
         self._cell = None
         self._gossip_pub = None
         self._gossip_subs: dict = {}
+        self._radio = radio
         self._state_pub = self.create_publisher(topics.AGENT_STATE.msg_type,
                                                 topics.AGENT_STATE.resolve(robot_id=self.robot_id),
                                                 topics.AGENT_STATE.qos)
@@ -94,8 +98,8 @@ class AgentNode(Node):
         return self.core.pose[:2] * self.setup.L
 
     def _update_cells(self) -> None:
-        if not self.core.moving:
-            return            # a placed static sensor never uses a density estimate: no gossip
+        if self.core.config.policy != 'doc':
+            return            # only DOC uses the density estimate: baselines (sgd, statics) do not gossip
         cell = neighbourhood_cell(self._position_si(), self._cell_size)
         if cell == self._cell:
             return
@@ -106,6 +110,9 @@ class AgentNode(Node):
                                                  topics.gossip_cell_topic(*cell),
                                                  topics.GOSSIP_CELL.qos)
         wanted = {(cell[0] + a, cell[1] + b) for a in (-1, 0, 1) for b in (-1, 0, 1)}
+        if self._radio is not None:
+            self._radio.listen(self, wanted)
+            return
         for old in set(self._gossip_subs) - wanted:
             self.destroy_subscription(self._gossip_subs.pop(old))
         for new in wanted - set(self._gossip_subs):
@@ -126,15 +133,22 @@ class AgentNode(Node):
     # ---------------------------------------------------------------- callbacks
     def _on_gossip(self, msg) -> None:
         try:
-            k = decode_kernel_message(msg)
+            wire = decode_kernel_message(msg)
         except DecodeError as exc:
             self.malformed['gossip'] += 1
             self.get_logger().warn(f'rejected gossip message: {exc}', throttle_duration_sec=5.0)
             return
+        self.deliver([self.gossip_from_wire(wire)])
+
+    def gossip_from_wire(self, wire: KernelMessage) -> GossipMessage:
+        """A decoded kernel message (SI) as the core's GossipMessage (scenario units)."""
         L, T = self.setup.L, self.setup.T
-        message = GossipMessage(k.kind, k.sender_id, k.dest_id, (k.sender_xy[0] / L, k.sender_xy[1] / L),
-                                k.stamp / T, self.setup.rows_to_core(k.rows), k.digest)
-        self._send(self.core.receive(message, self.t / T))
+        return GossipMessage(wire.kind, wire.sender_id, wire.dest_id, (wire.sender_xy[0] / L, wire.sender_xy[1] / L),
+                             wire.stamp / T, self.setup.rows_to_core(wire.rows), wire.digest)
+
+    def deliver(self, messages: list) -> None:
+        """Received gossip (core units) → the kernel set; replies go out at once."""
+        self._send(self.core.receive(messages, self.t / self.setup.T))
 
     @property
     def feeds_forward(self) -> bool:

@@ -10,7 +10,8 @@ Every other parameter (scenario, policy, gossip_variant, ...) is given on the co
 `agent` and applies to each hosted agent node; each robot stays its own node, /robot_<i>/agent,
 with its own kernel set, gossip and state topic. Only the clock is the host's: per tick it steps
 all its robots in one vectorised call (:func:`doc_agents.core.step_cores`, each robot with its own
-KDE) instead of one call per robot — the control substeps are what costs CPU at scale.
+KDE) instead of one call per robot — the control substeps are what costs CPU at scale — and it
+receives the neighbourhood gossip topics once for all of them (:mod:`doc_agents.host_radio`).
 """
 from __future__ import annotations
 
@@ -23,6 +24,8 @@ from doc_msgs_py.runtime import spin_nodes
 
 from .agent_node import AgentNode
 from .core import step_cores
+from .gossip import VARIANTS
+from .host_radio import HostRadio
 
 
 def step_together(agents: list, t: float) -> None:
@@ -51,9 +54,17 @@ def hosted_nodes() -> list:
     count = host.get_parameter('count').value
     if first < 0 or count < 1:
         raise SystemExit(f'agent_host: need first_robot_id >= 0 and count >= 1, got {first}, {count}')
-    agents = [AgentNode(robot_id=i, own_clock=False) for i in range(first, first + count)]
-    host.create_subscription(topics.CLOCK.msg_type, topics.CLOCK.name,
-                             lambda msg: step_together(agents, decode_clock(msg)), topics.CLOCK.qos)
+    variant = host.declare_parameter('gossip_variant', 'push_pull').value
+    if variant not in VARIANTS:
+        raise SystemExit(f'agent_host: gossip_variant must be one of {tuple(VARIANTS)}, got {variant!r}')
+    radio = HostRadio(host, overhear=VARIANTS[variant]['overhear'])
+    agents = [AgentNode(robot_id=i, own_clock=False, radio=radio) for i in range(first, first + count)]
+
+    def on_clock(msg):
+        radio.flush()               # what arrived since the last hand-over is merged before the step
+        step_together(agents, decode_clock(msg))
+
+    host.create_subscription(topics.CLOCK.msg_type, topics.CLOCK.name, on_clock, topics.CLOCK.qos)
     host.get_logger().info(f'hosting robots {first}..{first + count - 1}, stepped together')
     return [host, *agents]
 
