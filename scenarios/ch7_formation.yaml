@@ -52,5 +52,5 @@ planner:
   method: direct                              # seed 7.2.1: GMM + SQP; (7.6) acts on the GMM means, so direct only
   components: 3                               # seed 7.2.1: m = 3 mixture components (one per triangle vertex)
   max_iter: 200                               # chosen: iteration cap
-sim: {mode: lockstep, stale_timeout: 10.0}    # chosen: deterministic lockstep; 10 s wall before an agent is stale
+sim: {mode: lockstep, stale_timeout: 60.0}    # chosen: deterministic lockstep; 60 s wall before an agent is stale (at full scale a host of 25 robots took > 10 s per tick on 2 loaded cores and its robots were dropped)
 seed: 1                                       # chosen: RNG seed

@@ -47,5 +47,5 @@ planner:
   components: 6                               # seed 7.2.1: z = 6 for --method direct
   basis: 8                                    # chosen: 8 x 8 hat functions (2.9 x 2.3 km spacing) resolve the corridors
   max_iter: 200                               # chosen: iteration cap
-sim: {mode: lockstep, stale_timeout: 10.0}    # chosen: deterministic lockstep; 10 s wall before an agent is stale
+sim: {mode: lockstep, stale_timeout: 60.0}    # chosen: deterministic lockstep; 60 s wall before an agent is stale (at full scale a host of 25 robots took > 10 s per tick on 2 loaded cores and its robots were dropped)
 seed: 1                                       # chosen: RNG seed for sampling g0 and the noise

@@ -60,5 +60,5 @@ planner:
   components: 6                               # seed 8.3: z = 6 for --method direct
   basis: 6                                    # chosen: 6 x 6 hat functions (3.2 km spacing), measured above
   max_iter: 200                               # chosen: iteration cap
-sim: {mode: lockstep, stale_timeout: 10.0}    # chosen: deterministic lockstep; 10 s wall before an agent is stale
+sim: {mode: lockstep, stale_timeout: 60.0}    # chosen: deterministic lockstep; 60 s wall before an agent is stale (at full scale a host of 25 robots took > 10 s per tick on 2 loaded cores and its robots were dropped)
 seed: 1                                       # chosen: RNG seed for sampling p0 and the Monte Carlo tracks

@@ -4,10 +4,9 @@ every robot its own node, scored by the monitor).
 Each test takes a shipped paper scenario with only the swarm size and the planner's iteration cap
 lowered (CI's budget), runs the policies of one table, and asserts the seed's ordering:
 navigation (Figs 7.1-7.16) — doc's KL(℘̂‖g) final/initial ≤ 0.3 and no obstacle violations;
-Table 7.1 — indirect J ≤ direct J (doc J < sgd J does not reproduce on the agents' J: see that
-test); Table 8.1 — doc detects more tracks than every
-static deployment; Table 8.2 — doc and sgd > the best static deployment in detections (doc > sgd does not hold at
-N = 20: see that test).
+Table 7.1 — indirect J ≤ direct J and doc J < sgd J; Table 8.1 — doc detects more tracks than every
+static deployment; Table 8.2 — doc > sgd > the best static deployment in detections (at N = 50: see
+that test).
 The full-scale tables (N = 500 / 100 / 250) are in the README, measured by the same command.
 
 Processes: ch7_obstacles runs one process per robot (20 processes); the other scenarios host 5
@@ -27,13 +26,14 @@ from tests.conftest import DOMAIN_ID, processes_referring_to, write_scenario
 
 pytestmark = [pytest.mark.ros, pytest.mark.scenario, pytest.mark.timeout(3000)]
 
-AGENTS = 20          # the issue's 20-50
+AGENTS = 20          # the issue's 20-50; Table 8.2 takes 50 (see its test)
 PLAN_ITERATIONS = 40  # the shipped files cap at 200; the orderings already hold at this cap
 
 
-def compare(tmp_path, processes, name, policies, methods='indirect', per_process=5, **changes) -> dict:
+def compare(tmp_path, processes, name, policies, methods='indirect', per_process=5, agents=AGENTS,
+            **changes) -> dict:
     """Run `doc-swarm compare` on a reduced copy of a paper scenario; returns label → row."""
-    path = write_scenario(tmp_path, name, **{'agents.count': AGENTS, 'planner.max_iter': PLAN_ITERATIONS,
+    path = write_scenario(tmp_path, name, **{'agents.count': agents, 'planner.max_iter': PLAN_ITERATIONS,
                                              **changes})
     out = tmp_path / 'cmp'
     # Its own process group, stopped at teardown even if the test times out (fixture `processes`).
@@ -62,17 +62,17 @@ def test_navigation_reaches_the_goal_without_entering_obstacles(tmp_path, proces
     assert_navigates(next(iter(rows.values())))
 
 
-def test_table_7_1_indirect_beats_direct_and_both_reach_the_goal_better_than_sgd(tmp_path, processes):
-    """Table 7.1's J ordering indirect ≤ direct holds on the agents' J and on the plans' J. The
-    seed's doc J < sgd J does NOT hold on the agents' J here (measured at N = 20: indirect 10.9k,
-    direct 11.6k, sgd 10.2k): sgd robots drive straight to their goal samples at full speed while
-    doc robots lag the plan (agents' L at 5 h 1071 against the plan's 618), and with the KL floor
-    the first hours dominate J. What the seed's text also claims — sgd ends far from g ("much worse")
-    — holds: KL(℘̂(T)‖g) 5.4 (indirect) and 12.5 (direct) against 25.2 bits for sgd."""
+def test_table_7_1_indirect_beats_direct_and_doc_beats_sgd(tmp_path, processes):
+    """Table 7.1: indirect J ≤ direct J ≤ sgd J on the agents' J (and indirect ≤ direct on the plans'),
+    and sgd ends far from g ("much worse"). Measured in-process at N = 20 (same code as the nodes):
+    J indirect 6872, direct 9253, sgd 10169; KL(℘̂(T)‖g) 0.17, 1.85, 25.2 bits. Without the plan's
+    velocity fed forward (control.feedforward: false) the doc robots lag the plan, which moves at
+    their top speed, by ~4 h and J indirect was 10.5k > sgd's."""
     rows = compare(tmp_path, processes, 'ch7_currents', 'doc,sgd', methods='indirect,direct')
     for label in ('doc-indirect', 'doc-direct'):
         assert_navigates(rows[label])
         assert rows[label]['kl_goal_final'] < 0.75 * rows['sgd']['kl_goal_final'], rows
+        assert rows[label]['J'] < rows['sgd']['J'], rows
     assert rows['doc-indirect']['J'] <= rows['doc-direct']['J'], rows
     assert rows['doc-indirect']['plan_J'] <= rows['doc-direct']['plan_J'], rows
 
@@ -86,14 +86,14 @@ def test_table_8_1_doc_detects_more_tracks_than_static_deployments(tmp_path, pro
     assert all(r['agents_lost'] == 0 for r in rows.values())
 
 
-def test_table_8_2_moving_sensors_beat_every_static_deployment(tmp_path, processes):
-    """Table 8.2 at N = 20: doc and sgd both detect more tracks than the best static deployment.
-    The seed's doc > sgd does NOT hold at this N (measured: doc 97, sgd 146 of 1000 tracks; static
-    0-1), nor does doc's J beat the static ones (doc -0.014, grid -0.075): with 20 sensors and k = 3
-    the optimal P_s is ~0.03 and the plan spreads them thin, while sgd's 20 goal samples cluster
-    where the targets end. See the README for N = 250."""
-    rows = compare(tmp_path, processes, 'ch8_coverage_obstacles', 'doc,sgd,uniform,grid,random')
+def test_table_8_2_doc_beats_sgd_beats_every_static_deployment(tmp_path, processes):
+    """Table 8.2's detections doc > sgd > best static, at N = 50 (10 robots per process). At N = 20 the
+    seed's doc > sgd does not hold (in-process: doc 159, sgd 187 of 1000 tracks): with 20 sensors and
+    k = 3 the optimal P_s is ~0.03 and the plan spreads them thin, while sgd's goal samples cluster
+    where the targets end. At N = 50, in-process: doc 286, sgd 261; J −1.1 and −1.0 (plan −1.47) —
+    too close to assert J. See the README for N = 250."""
+    rows = compare(tmp_path, processes, 'ch8_coverage_obstacles', 'doc,sgd,uniform,grid,random', agents=50,
+                   per_process=10)
     best_static = max(rows[s]['detections'] for s in ('uniform', 'grid', 'random'))
-    assert rows['doc-indirect']['detections'] > best_static, rows
-    assert rows['sgd']['detections'] > best_static, rows
+    assert rows['doc-indirect']['detections'] > rows['sgd']['detections'] > best_static, rows
     assert all(r['obstacle_violations'] == 0 and r['agents_lost'] == 0 for r in rows.values()), rows

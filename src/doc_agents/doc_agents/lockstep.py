@@ -13,6 +13,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from doc_msgs_py.timeouts import START_TIMEOUT_S
+
 
 @dataclass
 class LockstepBarrier:
@@ -20,7 +22,7 @@ class LockstepBarrier:
     horizon: float                  # last sim time to publish
     stale_timeout: float            # wall seconds
     expected_agents: int = 0        # wait for this many agents before the first tick (0: don't)
-    start_timeout: float = 120.0    # wall seconds to wait for expected_agents
+    start_timeout: float = START_TIMEOUT_S   # wall seconds to wait for expected_agents
     index: int = 0                  # current tick index; sim time = index * tick
     reported: dict = field(default_factory=dict)   # agent key → newest stamp
     stale: set = field(default_factory=set)

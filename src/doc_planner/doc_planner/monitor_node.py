@@ -28,13 +28,11 @@ from rclpy.node import Node
 
 from doc_msgs_py import topics
 from doc_msgs_py.runtime import spin_nodes
+from doc_msgs_py.timeouts import START_TIMEOUT_S
 from doc_msgs_py.codecs import (DecodeError, KeyValueReport, decode_agent_state, decode_clock, decode_plan,
                                 decode_report, encode_report)
 
 LOST_AFTER_TICKS = 2
-# The sim_clock repeats t = 0 until every expected agent reported (LockstepBarrier.start_timeout,
-# 120 s): wait as long for the roster, or robots of a slow-starting host are absent at t = 0.
-ROSTER_TIMEOUT_S = 120.0
 STATES_KEPT = 16
 
 
@@ -47,7 +45,7 @@ class MonitorNode(Node):
         self.declare_parameter('out_dir', '', d('directory for report.json and trajectory.npz'))
         self.declare_parameter('expected_agents', 0, d('agents the launcher started (report only)'))
         self.declare_parameter('seed', -1, d('track Monte Carlo seed (-1: scenario seed)'))
-        self.declare_parameter('roster_timeout', ROSTER_TIMEOUT_S,
+        self.declare_parameter('roster_timeout', START_TIMEOUT_S,
                                d('wall s after the first /clock to wait for expected_agents before scoring'))
         from doc_planner.scenario_files import load_named_scenario
         self.scenario = load_named_scenario(self.get_parameter('scenario').value)
