@@ -8,6 +8,7 @@ mode : str              'lockstep' | 'free' | '' (scenario's)
 real_time_factor : float  free-run speed (sim s per wall s); 0 = scenario's
 stale_timeout : float   wall s before a silent agent stops being waited for; 0 = scenario's
 expected_agents : int   lockstep: wait until this many agents reported before the first tick
+start_timeout : float   wall s to wait for them at most (the launcher passes its --start-timeout)
 wait_for_monitor : bool lockstep: also wait for the monitor's /doc/score of each tick (no timeout),
                         so a slow scorer never misses a tick (the launcher sets it)
 
@@ -23,6 +24,7 @@ from rclpy.node import Node
 
 from doc_agents.lockstep import LockstepBarrier
 from doc_msgs_py import topics
+from doc_msgs_py.timeouts import START_TIMEOUT_S
 from doc_msgs_py.runtime import spin_nodes
 from doc_msgs_py.codecs import DecodeError, decode_agent_state, decode_report, encode_clock
 
@@ -42,12 +44,14 @@ class SimClockNode(Node):
         self.declare_parameter('real_time_factor', 0.0, d('free-run sim s per wall s (0: scenario)'))
         self.declare_parameter('stale_timeout', 0.0, d('wall s before a silent agent is stale (0: scenario)'))
         self.declare_parameter('expected_agents', 0, d('agents to wait for before the first tick'))
+        self.declare_parameter('start_timeout', START_TIMEOUT_S, d('wall s to wait for expected_agents at most'))
         self.declare_parameter('wait_for_monitor', False, d("lockstep: wait for the monitor's score of each tick"))
         tick, horizon, mode, rtf, stale = self._settings()
         self._mode = mode
         monitor = self.get_parameter('wait_for_monitor').value and mode == 'lockstep'
         self._barrier = LockstepBarrier(tick=tick, horizon=horizon, stale_timeout=stale,
                                         expected_agents=self.get_parameter('expected_agents').value,
+                                        start_timeout=self.get_parameter('start_timeout').value,
                                         required=frozenset({MONITOR}) if monitor else frozenset())
         if monitor:
             self.create_subscription(topics.SCORE.msg_type, topics.SCORE.name, self._on_score, topics.SCORE.qos)

@@ -178,9 +178,11 @@ class Launcher:
                   flush=True)
         self.core['monitor'] = self.start('monitor', procs.ros2_run_command('doc_planner', 'monitor', ros_args=[
             *p('scenario', self.scenario_file), *p('method', method if s.policy == 'doc' else 'none'),
-            *p('out_dir', self.out), *p('expected_agents', s.agents.count)]))
+            *p('out_dir', self.out), *p('expected_agents', s.agents.count),
+            *p('roster_timeout', float(args.start_timeout))]))
         self.core['sim_clock'] = self.start('sim_clock', procs.ros2_run_command('doc_agents', 'sim_clock', ros_args=[
-            *p('scenario', self.scenario_file), *p('expected_agents', s.agents.count), *p('wait_for_monitor', 'true')]))
+            *p('scenario', self.scenario_file), *p('expected_agents', s.agents.count), *p('wait_for_monitor', 'true'),
+            *p('start_timeout', float(args.start_timeout))]))
         goal_density = self.static_goal() if s.policy in ('sgd', 'assignment') and s.goal is None else None
         for name, command in agent_commands(self.scenario_file, s.agents.count, args.agents_per_process, goal_density):
             self.start(name, command)
@@ -299,6 +301,7 @@ def add_parser(sub) -> None:
     p.add_argument('--record-gossip', action='store_true', help='include gossip traffic in the recording')
     p.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID to use (default: an isolated one)')
     p.add_argument('--plan-timeout', type=float, default=1800.0, help='wall s to wait for the plan')
-    p.add_argument('--start-timeout', type=float, default=300.0, help='wall s to wait for all agents')
+    p.add_argument('--start-timeout', type=float, default=300.0,
+                   help='wall s to wait for all agents (the sim_clock and the monitor wait as long)')
     p.add_argument('--run-timeout', type=float, default=7200.0, help='wall s for the whole horizon')
     p.set_defaults(func=cmd_run)
