@@ -7,7 +7,8 @@ navigation (Figs 7.1-7.16) — doc's KL(℘̂‖g) final/initial ≤ 0.3 and no 
 Table 7.1 — indirect J ≤ direct J and doc J < sgd J; Table 8.1 — doc detects more tracks than every
 static deployment; Table 8.2 — doc and sgd > the best static deployment in detections (doc > sgd
 holds at N = 250, not at N = 20: see that test).
-The full-scale tables (N = 500 / 100 / 250) are in the README, measured by the same command.
+The full-scale Tables 8.1 (N = 100) and 8.2 (N = 250) are in the README, measured by the same
+command; Table 7.1 at N = 500 is not measured yet.
 
 Processes: ch7_obstacles runs one process per robot (20 processes); the other scenarios host 5
 robot nodes per process (`--agents-per-process 5`, still 4 processes gossiping over DDS). Measured
@@ -87,8 +88,8 @@ def test_table_8_1_doc_detects_more_tracks_than_static_deployments(tmp_path, pro
 
 def test_table_8_2_moving_sensors_beat_every_static_deployment(tmp_path, processes):
     """Table 8.2 at N = 20: doc and sgd both detect more tracks than the best static deployment.
-    The seed's doc > sgd holds at full scale (N = 250, README: doc 453, sgd 329 of 1000 tracks) but
-    not at this N (in-process: doc 159, sgd 187): with 20 sensors and k = 3 the optimal P_s is ~0.03
+    The seed's doc > sgd holds at full scale (N = 250, README: doc 453, sgd 329 of 1000 tracks; there,
+    unlike the seed, the static deployments beat both — uniform 869) but not at this N (in-process: doc 159, sgd 187): with 20 sensors and k = 3 the optimal P_s is ~0.03
     and the plan spreads them thin, while sgd's goal samples cluster where the targets end. At N = 50
     (in-process doc 286, sgd 261; over DDS doc 251) the margin is within the track Monte Carlo's
     noise (±14), and the five runs took > 2900 s on the loaded 2-core machine."""
