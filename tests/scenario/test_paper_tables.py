@@ -91,8 +91,8 @@ def test_table_8_2_moving_sensors_beat_every_static_deployment(tmp_path, process
     The seed's doc > sgd holds at full scale (N = 250, README: doc 453, sgd 329 of 1000 tracks; there,
     unlike the seed, the static deployments beat both — uniform 869) but not at this N (over DDS:
     doc 122, sgd 146, statics 0-1; doc's J −0.27 is the best): with 20 sensors and k = 3 the optimal
-    P_s is ~0.03
-    and the plan spreads them thin, while sgd's goal samples cluster where the targets end. At N = 50
+    P_s is ~0.03 and the plan spreads them thin, while sgd's goal samples cluster where the targets
+    end. At N = 50
     (in-process doc 286, sgd 261; over DDS doc 251) the margin is within the track Monte Carlo's
     noise (±14), and the five runs took > 2900 s on the loaded 2-core machine."""
     rows = compare(tmp_path, processes, 'ch8_coverage_obstacles', 'doc,sgd,uniform,grid,random')
