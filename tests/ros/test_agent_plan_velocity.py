@@ -63,6 +63,7 @@ def test_plan_waits_for_its_own_velocity(agent):
     agent._on_plan_velocity(codecs.encode_plan_velocity(_velocity(plan)))
     assert agent.core.plan.version == 2
     np.testing.assert_allclose(agent.core.plan.control([[2.0, 2.0]], 0.1), [[0.9, 0.0]])   # km/h
+    assert agent.setup.plan_field(plan).velocity is None      # the same version without u is its own field
     x0 = agent.core.pose[0]
     agent.core.step(0.0, 0.1)
     assert agent.core.pose[0] - x0 > 0.05                       # moved east with the plan's flow

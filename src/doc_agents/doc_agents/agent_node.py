@@ -154,23 +154,26 @@ class AgentNode(Node):
     def feeds_forward(self) -> bool:
         return self.setup.config.policy == 'doc' and self.setup.config.feedforward
 
-    def _on_plan(self, msg) -> None:
+    def _decoded(self, decode, msg, kind: str):
+        """``decode(msg)``, or None after counting and logging a malformed ``kind`` message."""
         try:
-            self._received_plan = decode_plan(msg)
+            return decode(msg)
         except DecodeError as exc:
-            self.malformed['plan'] += 1
-            self.get_logger().error(f'rejected plan: {exc}')
-            return
-        self._adopt_plan()
+            self.malformed[kind] += 1
+            self.get_logger().error(f"rejected {kind.replace('_', ' ')}: {exc}")
+            return None
+
+    def _on_plan(self, msg) -> None:
+        plan = self._decoded(decode_plan, msg, 'plan')
+        if plan is not None:
+            self._received_plan = plan
+            self._adopt_plan()
 
     def _on_plan_velocity(self, msg) -> None:
-        try:
-            self._received_velocity = decode_plan_velocity(msg)
-        except DecodeError as exc:
-            self.malformed['plan_velocity'] += 1
-            self.get_logger().error(f'rejected plan velocity: {exc}')
-            return
-        self._adopt_plan()
+        velocity = self._decoded(decode_plan_velocity, msg, 'plan_velocity')
+        if velocity is not None:
+            self._received_velocity = velocity
+            self._adopt_plan()
 
     def _adopt_plan(self) -> None:
         """Follow the received plan — with its velocity when feeding forward (else wait for it)."""

@@ -138,10 +138,7 @@ def feedforward_velocity(plan_control, direction, speed, feedback_gain: float):
     it, a plan that moves at the agents' top speed (the planner saturates u at v_max) leaves
     feedback-only agents hours behind. A zero direction adds no feedback.
     """
-    d = np.asarray(direction, dtype=float)
-    norm = np.linalg.norm(d, axis=-1, keepdims=True)
-    unit = np.divide(d, norm, out=np.zeros_like(d), where=norm > 0)
-    return np.asarray(plan_control, dtype=float) + feedback_gain * np.asarray(speed, dtype=float)[..., None] * unit
+    return np.asarray(plan_control, dtype=float) + feedback_gain * integrator_velocity(direction, speed)
 
 
 def slide_along_obstacles(velocity, rho, away, rho0: float):

@@ -31,7 +31,7 @@ class SwarmSetup:
     obstacles: tuple
     L: float                 # metres per scenario length unit
     T: float                 # seconds per scenario time unit
-    _plans: dict = field(default_factory=dict, repr=False, compare=False)   # version → PlanField
+    _plans: dict = field(default_factory=dict, repr=False, compare=False)   # (version, has u) → PlanField
 
     def drift(self):
         """Currents ν(q) in scenario units, or None."""
@@ -50,16 +50,17 @@ class SwarmSetup:
 
     def plan_field(self, plan, velocity=None) -> PlanField:
         """A decoded DensityPlan (SI) — with its PlanVelocity if given — as a PlanField in scenario
-        units. One object per plan version, so the agents of one host share it (and are stepped
+        units. One object per plan version (with or without u), so the agents of one host share it (and are stepped
         together, :func:`core.step_cores`)."""
         if velocity is not None and not velocity.belongs_to(plan):
             raise ValueError(f'plan velocity v{velocity.version} does not match plan v{plan.version} '
                              '(version, grid or times)')
-        if plan.version not in self._plans:
+        key = (plan.version, velocity is not None)
+        if key not in self._plans:
             u = None if velocity is None else velocity.velocity * self.T / self.L
-            self._plans[plan.version] = PlanField(plan.times / self.T, plan.x / self.L, plan.y / self.L,
-                                                  plan.density * self.L ** 2, version=plan.version, velocity=u)
-        return self._plans[plan.version]
+            self._plans[key] = PlanField(plan.times / self.T, plan.x / self.L, plan.y / self.L,
+                                         plan.density * self.L ** 2, version=plan.version, velocity=u)
+        return self._plans[key]
 
     # SI (wire) ↔ scenario units (core) for kernel rows ⟨id, stamp, x, y, θ, v⟩
     def rows_to_core(self, rows: np.ndarray) -> np.ndarray:

@@ -158,14 +158,19 @@ def _checked_layout(msg: Float64MultiArray, labels, what: str):
     return data[:offset], data[offset:].reshape(sizes)
 
 
-def encode_plan(plan: DensityPlan) -> Float64MultiArray:
-    density = np.asarray(plan.density, dtype=float)
-    header = _plan_header(plan)
+def _encode_plan_array(plan, labels, values) -> Float64MultiArray:
+    """The plan header (format, version, grid bounds, times) followed by ``values`` with dims ``labels``."""
+    values = np.asarray(values, dtype=float)
+    header = [FORMAT_VERSION, float(plan.version), plan.x_min, plan.x_max, plan.y_min, plan.y_max]
     msg = Float64MultiArray()
-    msg.layout.dim = _dims(('t', 'y', 'x'), density.shape)
+    msg.layout.dim = _dims(labels, values.shape)
     msg.layout.data_offset = len(header) + len(plan.times)
-    msg.data = np.concatenate([header, np.asarray(plan.times, float), density.ravel()]).tolist()
+    msg.data = np.concatenate([header, np.asarray(plan.times, float), values.ravel()]).tolist()
     return msg
+
+
+def encode_plan(plan: DensityPlan) -> Float64MultiArray:
+    return _encode_plan_array(plan, ('t', 'y', 'x'), plan.density)
 
 
 def _check_plan_sizes(frames: int, ny: int, nx: int, what: str) -> None:
@@ -174,10 +179,6 @@ def _check_plan_sizes(frames: int, ny: int, nx: int, what: str) -> None:
     if nx > MAX_GRID_CELLS_PER_AXIS or ny > MAX_GRID_CELLS_PER_AXIS or frames > MAX_PLAN_FRAMES \
             or frames * ny * nx > MAX_PLAN_VALUES:
         raise SizeError(f'{what}: absurd size {frames} frames, y={ny}, x={nx}')
-
-
-def _plan_header(plan) -> list:
-    return [FORMAT_VERSION, float(plan.version), plan.x_min, plan.x_max, plan.y_min, plan.y_max]
 
 
 def _decode_plan_header(header: np.ndarray, n_times: int, what: str) -> dict:
@@ -239,13 +240,7 @@ class PlanVelocity:
 
 
 def encode_plan_velocity(plan: PlanVelocity) -> Float64MultiArray:
-    velocity = np.asarray(plan.velocity, dtype=float)
-    header = _plan_header(plan)
-    msg = Float64MultiArray()
-    msg.layout.dim = _dims(('interval', 'component', 'y', 'x'), velocity.shape)
-    msg.layout.data_offset = len(header) + len(plan.times)
-    msg.data = np.concatenate([header, np.asarray(plan.times, float), velocity.ravel()]).tolist()
-    return msg
+    return _encode_plan_array(plan, ('interval', 'component', 'y', 'x'), plan.velocity)
 
 
 def decode_plan_velocity(msg: Float64MultiArray) -> PlanVelocity:
