@@ -97,13 +97,26 @@ def test_kernel_message_roundtrip(ros_node):
 
 
 def test_agent_state_roundtrip(ros_node):
-    state = codecs.AgentState(stamp=123.456789, x=10.5, y=-3.25, theta=-2.9, speed=0.19, turn_rate=-0.52)
+    state = codecs.AgentState(stamp=123.456789, x=10.5, y=-3.25, theta=-2.9, speed=0.19, turn_rate=-0.52,
+                              lateral_speed=-0.04)
     wire = _through_ros(ros_node, topics.AGENT_STATE, codecs.encode_agent_state(state),
                         topics.AGENT_STATE.resolve(robot_id=4))
     got = codecs.decode_agent_state(wire)
     assert got.stamp == pytest.approx(state.stamp, abs=1e-9)
-    assert (got.x, got.y, got.speed, got.turn_rate) == (state.x, state.y, state.speed, state.turn_rate)
+    assert (got.x, got.y, got.speed, got.turn_rate, got.lateral_speed) == \
+        (state.x, state.y, state.speed, state.turn_rate, state.lateral_speed)
     assert got.theta == pytest.approx(state.theta, abs=1e-12)
+
+
+def test_agent_state_twist_is_in_the_body_frame():
+    """REP-103: x forward, y left. Heading north (θ = π/2) and carried east by a current at 0.5 m/s
+    while making 1 m/s forward: over ground (0.5, 1) m/s, i.e. 1 forward and 0.5 to the right."""
+    state = codecs.AgentState.with_map_velocity(0.0, 0.0, 0.0, math.pi / 2, (0.5, 1.0), 0.0)
+    assert state.speed == pytest.approx(1.0, abs=1e-12)
+    assert state.lateral_speed == pytest.approx(-0.5, abs=1e-12)
+    assert state.map_velocity() == pytest.approx((0.5, 1.0), abs=1e-12)
+    msg = codecs.encode_agent_state(state)
+    assert (msg.twist.twist.linear.x, msg.twist.twist.linear.y) == pytest.approx((1.0, -0.5), abs=1e-12)
 
 
 def test_report_roundtrip(ros_node):

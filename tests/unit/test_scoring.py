@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 
+from doc_planner.currents import current_velocity
 from doc_planner.obstacles import obstacle_distance
 from doc_planner.scenario_files import load_named_scenario
 from doc_planner.scoring import SwarmScorer
@@ -22,7 +23,7 @@ def test_kde_mass_leaking_into_obstacles_is_not_scored():
     assert np.all(p[mask] == 0.0)
     assert grid.integrate(p) == pytest.approx(1.0, abs=1e-12)
     n = near.shape[0]
-    out = scorer.tick(0.0, near * 1000.0, np.zeros(n), np.zeros(n))
+    out = scorer.tick(0.0, near * 1000.0, np.zeros((n, 2)))
     assert out['obstacle_violations'] == 0.0
     assert np.isfinite(out['lagrangian'])
 
@@ -39,3 +40,29 @@ def test_robots_absent_at_a_tick_detect_nothing_they_did_not_pass():
         scorer.history_t.append(t)
         scorer.history_xy.append(xy)
     assert scorer.track_detections(np.random.default_rng(0)) == (0, 1000)
+
+
+def _energy_at_start(scorer, positions_m, velocity_ms):
+    scorer.tick(0.0, positions_m, velocity_ms)
+    return scorer.frame_lagrangian[0][1]['energy']
+
+
+@pytest.mark.parametrize('scale', [0.0, 1.0])
+def test_energy_is_scored_on_the_control_relative_to_the_current(scale):
+    """ch7_currents: the planner's u is the velocity relative to the flow (7.8). Robots drifting
+    with the current use no control; robots holding station against it use u = −ν(x). Scoring the
+    velocity over ground instead gets both backwards (energy > 0 drifting, 0 holding)."""
+    scenario = load_named_scenario('ch7_currents')
+    rng = np.random.default_rng(3)
+    positions = np.column_stack([rng.uniform(15e3, 18e3, 30), rng.uniform(10e3, 12e3, 30)])   # north of the eddy
+    flow = current_velocity(positions, scenario.currents)
+    assert np.linalg.norm(flow, axis=1).min() > 0.02                      # the current is felt there
+    energy = _energy_at_start(SwarmScorer(scenario), positions, scale * flow)
+    if scale == 1.0:
+        assert energy == pytest.approx(0.0, abs=1e-12)
+    else:
+        # û is the kernel average of −ν(x_i) and the term ∫℘̂ ûᵀRû dx is quadratic in û: moving
+        # over ground at 3ν (u = +2ν) costs four times as much as holding station (u = −ν).
+        assert energy > 0.0
+        doubled = _energy_at_start(SwarmScorer(scenario), positions, flow * 3.0)
+        assert doubled == pytest.approx(4.0 * energy, rel=1e-9)

@@ -213,11 +213,9 @@ class AgentNode(Node):
 
     def publish_state(self) -> None:
         x, y, theta = self.core.pose
-        speed = float(np.hypot(*self.core.velocity)) * self.setup.L / self.setup.T
-        omega = self._turn_rate
-        self._state_pub.publish(encode_agent_state(AgentState(self.t, float(x) * self.setup.L,
-                                                              float(y) * self.setup.L, float(theta), speed, omega),
-                                                   child_frame=f'robot_{self.robot_id}/base_link'))
+        state = AgentState.with_map_velocity(self.t, float(x) * self.setup.L, float(y) * self.setup.L, float(theta),
+                                             self.core.velocity * self.setup.L / self.setup.T, self._turn_rate)
+        self._state_pub.publish(encode_agent_state(state, child_frame=f'robot_{self.robot_id}/base_link'))
 
     def publish_stats(self) -> None:
         values = {k: float(v) for k, v in self.core.counters.items()}

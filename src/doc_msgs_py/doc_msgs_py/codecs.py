@@ -340,7 +340,12 @@ def decode_kernel_message(msg: Float64MultiArray) -> KernelMessage:
 
 @dataclass(frozen=True)
 class AgentState:
-    """A robot's pose and controls at sim time ``stamp`` (s, m, rad, m/s, rad/s)."""
+    """A robot's pose and velocity at sim time ``stamp`` (s, m, rad, m/s, rad/s).
+
+    ``speed`` and ``lateral_speed`` are the velocity over ground in the body frame (REP-103: x
+    forward, y left; the Odometry twist is in ``child_frame_id``). With currents a robot's velocity
+    over ground is not along its heading, so both are needed to recover it (:meth:`map_velocity`).
+    """
 
     stamp: float
     x: float
@@ -348,6 +353,19 @@ class AgentState:
     theta: float
     speed: float
     turn_rate: float
+    lateral_speed: float = 0.0
+
+    @classmethod
+    def with_map_velocity(cls, stamp: float, x: float, y: float, theta: float, velocity, turn_rate: float):
+        """The state of a robot whose velocity over ground is ``velocity`` (vx, vy) in the map frame."""
+        c, s = math.cos(theta), math.sin(theta)
+        vx, vy = (float(v) for v in velocity)
+        return cls(stamp, x, y, theta, speed=c * vx + s * vy, turn_rate=turn_rate, lateral_speed=c * vy - s * vx)
+
+    def map_velocity(self) -> tuple:
+        """The velocity over ground in the map frame (m/s)."""
+        c, s = math.cos(self.theta), math.sin(self.theta)
+        return (c * self.speed - s * self.lateral_speed, s * self.speed + c * self.lateral_speed)
 
 
 def encode_agent_state(state: AgentState, child_frame: str = 'base_link') -> Odometry:
@@ -359,13 +377,15 @@ def encode_agent_state(state: AgentState, child_frame: str = 'base_link') -> Odo
     msg.pose.pose.orientation.z = math.sin(state.theta / 2.0)
     msg.pose.pose.orientation.w = math.cos(state.theta / 2.0)
     msg.twist.twist.linear.x = float(state.speed)
+    msg.twist.twist.linear.y = float(state.lateral_speed)
     msg.twist.twist.angular.z = float(state.turn_rate)
     return msg
 
 
 def decode_agent_state(msg: Odometry) -> AgentState:
     p, q = msg.pose.pose.position, msg.pose.pose.orientation
-    values = [p.x, p.y, p.z, q.x, q.y, q.z, q.w, msg.twist.twist.linear.x, msg.twist.twist.angular.z]
+    twist = msg.twist.twist
+    values = [p.x, p.y, p.z, q.x, q.y, q.z, q.w, twist.linear.x, twist.linear.y, twist.angular.z]
     if not all(math.isfinite(v) for v in values):
         raise NonFiniteError('agent state: non-finite pose or twist')
     if msg.header.frame_id != MAP_FRAME:
@@ -376,7 +396,7 @@ def decode_agent_state(msg: Odometry) -> AgentState:
     theta = 2.0 * math.atan2(q.z, q.w)
     theta = math.atan2(math.sin(theta), math.cos(theta))
     return AgentState(stamp=time_to_seconds(msg.header.stamp), x=p.x, y=p.y, theta=theta,
-                      speed=msg.twist.twist.linear.x, turn_rate=msg.twist.twist.angular.z)
+                      speed=twist.linear.x, turn_rate=twist.angular.z, lateral_speed=twist.linear.y)
 
 
 # ---------------------------------------------------------------- key/value reports

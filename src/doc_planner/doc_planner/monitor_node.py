@@ -165,9 +165,8 @@ class MonitorNode(Node):
             self.started_wall = time.monotonic()
         nan = float('nan')
         xy = np.array([[nan, nan] if s is None else [s.x, s.y] for s in states])
-        theta = np.array([nan if s is None else s.theta for s in states])
-        speed = np.array([nan if s is None else s.speed for s in states])
-        out = self.scorer.tick(t, xy, theta, speed)
+        velocity = np.array([[nan, nan] if s is None else s.map_velocity() for s in states])
+        out = self.scorer.tick(t, xy, velocity)
         out.update(agents_lost=float(len(self.lost)), states_malformed=float(self.counts['states_malformed']))
         final = t >= self.horizon - 1e-6
         if final:

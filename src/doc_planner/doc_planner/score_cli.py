@@ -34,7 +34,7 @@ def score_positions(scenario, positions: np.ndarray, seed: int | None = None) ->
     scorer = SwarmScorer(scenario)
     per_tick = []
     for t, xy, v in zip(times, series, velocity):
-        per_tick.append(scorer.tick(t, xy, np.arctan2(v[:, 1], v[:, 0]), np.hypot(v[:, 0], v[:, 1])))
+        per_tick.append(scorer.tick(t, xy, v))
     detected, total = scorer.track_detections(np.random.default_rng(scenario.seed if seed is None else seed))
     J, terms = scorer.running_cost()
     coverage = [r['coverage'] for r in per_tick if 'coverage' in r]

@@ -4,7 +4,8 @@ From the true agent positions and controls: the centralised KDE ℘̂ on the pla
 KL(℘̂‖g) (7.2), KL(℘̂‖℘*(t)), obstacle violations, and at the plan frame times the Lagrangian
 L(t_k) of the planner's own cost terms evaluated on (℘̂, û), so the running J = Σ dt_k L(t_k) uses
 the planner's quadrature and is directly comparable with the plan's J. û is the kernel-weighted
-(Nadaraya–Watson) average of the agents' control velocities. At the end, the track-detection Monte
+(Nadaraya–Watson) average of the agents' controls: their velocity over ground minus the current
+ν(x_i) (7.8), since the planner's u is the velocity relative to the flow. At the end, the track-detection Monte
 Carlo of tables 8.1/8.2 on the recorded positions. Everything is computed in scenario units.
 """
 from __future__ import annotations
@@ -16,6 +17,7 @@ import numpy as np
 from doc_msgs_py.scenario import Scenario
 
 from .costs import KLTerm, kl_divergence
+from .currents import current_velocity
 from .kde import kde_on_grid
 from .obstacles import inside_obstacles
 from .plan_field import PlanField
@@ -71,8 +73,9 @@ class SwarmScorer:
             u[axis] = np.where(raw > VELOCITY_SUPPORT * raw.max(), weighted / np.maximum(raw, 1e-300), 0.0)
         return u
 
-    def tick(self, t_s: float, positions_m: np.ndarray, theta: np.ndarray, speed_ms: np.ndarray) -> dict:
-        """Score one tick (SI in); returns the per-tick numbers (scenario units for costs).
+    def tick(self, t_s: float, positions_m: np.ndarray, velocity_ms: np.ndarray) -> dict:
+        """Score one tick (SI in: positions (N, 2) m, velocities over ground (N, 2) m/s in the map
+        frame); returns the per-tick numbers (scenario units for costs).
 
         Rows are robots in a fixed order (the history's columns); NaN rows are robots lost at this
         tick, left out of every estimate.
@@ -81,7 +84,7 @@ class SwarmScorer:
         self.history_xy.append(np.asarray(positions_m, float).copy())
         present = np.isfinite(positions_m).all(axis=1)
         xy = np.asarray(positions_m, float)[present] / self.L
-        theta, speed_ms = np.asarray(theta, float)[present], np.asarray(speed_ms, float)[present]
+        velocity_ms = np.asarray(velocity_ms, float)[present]
         p, raw = self.density(xy)
         out = {'t': float(t_s), 'agents_heard': float(xy.shape[0])}
         if self.goal is not None:
@@ -98,8 +101,8 @@ class SwarmScorer:
         out['obstacle_violations'] = float(self.violations)
         k = self._frame_index(t_s / self.T)
         if k is not None:
-            v = np.asarray(speed_ms, float)[:, None] * np.column_stack([np.cos(theta), np.sin(theta)]) * self.T / self.L
-            u = self.velocity_field(xy, v, raw)
+            control = velocity_ms - current_velocity(xy * self.L, self.scenario.currents)
+            u = self.velocity_field(xy, control * self.T / self.L, raw)
             L_k, per_term, _, _ = lagrangian(self.problem.terms, k, p, u)
             self.frame_lagrangian[k] = (L_k, per_term)
             out['lagrangian'] = L_k
