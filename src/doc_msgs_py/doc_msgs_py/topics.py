@@ -76,8 +76,9 @@ CLOCK = TopicSpec('/clock', Clock, RELIABLE_STREAM, 'sim_clock', 'all nodes',
                   'simulation time, advanced in ticks (lockstep or free-run)')
 AGENT_STATE = TopicSpec('/robot_{robot_id}/state', Odometry, RELIABLE_STREAM, 'agent',
                         'monitor, sim_clock',
-                        'pose (m, rad as quaternion) and twist (m/s, rad/s) stamped with the sim tick '
-                        'it completes; frame map')
+                        'pose (m, rad as quaternion) in frame map and twist (m/s, rad/s) in the body frame '
+                        '`robot_{robot_id}/base_link` (linear.y ≠ 0 when a current carries the robot '
+                        'sideways), stamped with the sim tick it completes')
 GOSSIP_CELL = TopicSpec('/doc/gossip/cell_{cx}_{cy}', Float64MultiArray, GOSSIP, 'agent',
                         'agents in the 3×3 neighbouring cells',
                         'kernel rows ⟨id, stamp, x, y, θ, v⟩ (beacon, push, reply); neighbourhood topic '
