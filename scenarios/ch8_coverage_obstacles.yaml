@@ -28,7 +28,7 @@ agents:
   comm_radius: 2.5                            # chosen: ~5 cells; 250 sensors over a few km stay connected, d << N
   kde_bandwidth: 0.55                         # chosen: about one grid cell; Silverman's 2-D rule sigma*N^(-1/6) = 0.4-0.56 km for sigma = 1-1.4 km, N = 250
   lookahead: 0.05                             # chosen: delta t of (5.1) = one tick (3 min)
-initial:                                      # seed Fig 8.8(a) p0; numbers chosen: a compact deployment south-west of the wall, ~4 km from the target origins
+initial:                                      # seed Fig 8.8(a) p0; numbers chosen: a compact deployment south-west of the wall, 5.0-7.8 km from the target-origin means (10-15.5 h at v; README Table 8.2: this is why the statics beat DOC here)
   gmm: [{weight: 1.0, mean: [5.0, 5.5], cov: [[1.0, 0.0], [0.0, 1.0]]}]   # chosen: one Gaussian at (5, 5.5) km, sigma 1 km
 objective:
   type: coverage                              # seed (8.15)
@@ -36,7 +36,7 @@ objective:
   obstacle: {eta: 1.0, rho0: 1.0}             # chosen (seed gives no eta, rho0 for (5.3)): felt within 1 km, ~2 cells
   coverage:
     k: 3                                      # seed 8.3: k = 3 detections per track
-    sensor_range: 0.55                        # inferred, not in the seed (DESIGN §8): r = 0.55 km, as ch8_coverage
+    sensor_range: 0.55                        # inferred, not in the seed (DESIGN §8): r = 0.55 km, as ch8_coverage (Table 8.2's uniform row alone would imply r ~ 0.34 km)
     target:                                   # seed (8.20)
       gmm:
         - {weight: 0.2, mean: [10.0, 6.0], cov: [[1.0, 0.0], [0.0, 1.0]]}    # seed (8.20): w_1 = 0.2, mu_1 = [10 6] km, Sigma_1 = I2
