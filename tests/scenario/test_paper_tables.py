@@ -5,10 +5,9 @@ Each test takes a shipped paper scenario with only the swarm size and the planne
 lowered (CI's budget), runs the policies of one table, and asserts the seed's ordering:
 navigation (Figs 7.1-7.16) — doc's KL(℘̂‖g) final/initial ≤ 0.3 and no obstacle violations;
 Table 7.1 — indirect J ≤ direct J and doc J < sgd J; Table 8.1 — doc detects more tracks than every
-static deployment; Table 8.2 — doc and sgd > the best static deployment in detections (doc > sgd
-holds at N = 250, not at N = 20: see that test).
-The full-scale Tables 8.1 (N = 100) and 8.2 (N = 250) are in the README, measured by the same
-command; Table 7.1 at N = 500 is not measured yet.
+static deployment; Table 8.2 — doc J < sgd J < every static J, and doc and sgd > the best static
+deployment in detections (doc > sgd in detections holds at N = 250, not at N = 20: see that test).
+The full-scale tables (N = 500 / 100 / 250) are in the README, measured by the same command.
 
 Processes: ch7_obstacles runs one process per robot (20 processes); the other scenarios host 5
 robot nodes per process (`--agents-per-process 5`, still 4 processes gossiping over DDS). Measured
@@ -87,7 +86,9 @@ def test_table_8_1_doc_detects_more_tracks_than_static_deployments(tmp_path, pro
 
 
 def test_table_8_2_moving_sensors_beat_every_static_deployment(tmp_path, processes):
-    """Table 8.2 at N = 20: doc and sgd both detect more tracks than the best static deployment.
+    """Table 8.2 at N = 20: the seed's ordering doc < sgd < every static deployment on the cost J
+    (measured over DDS: −0.266, −0.125, best static −0.075), and doc and sgd both detect more tracks
+    than the best static deployment.
     The seed's doc > sgd holds at full scale (N = 250, README: doc 453, sgd 329 of 1000 tracks; there,
     unlike the seed, the static deployments beat both — uniform 869) but not at this N (over DDS:
     doc 122, sgd 146, statics 0-1; doc's J −0.27 is the best): with 20 sensors and k = 3 the optimal
@@ -99,4 +100,6 @@ def test_table_8_2_moving_sensors_beat_every_static_deployment(tmp_path, process
     best_static = max(rows[s]['detections'] for s in ('uniform', 'grid', 'random'))
     assert rows['doc-indirect']['detections'] > best_static, rows
     assert rows['sgd']['detections'] > best_static, rows
+    best_static_J = min(rows[s]['J'] for s in ('uniform', 'grid', 'random'))
+    assert rows['doc-indirect']['J'] < rows['sgd']['J'] < best_static_J, rows
     assert all(r['obstacle_violations'] == 0 and r['agents_lost'] == 0 for r in rows.values()), rows
