@@ -87,7 +87,7 @@ def test_table_8_1_doc_detects_more_tracks_than_static_deployments(tmp_path, pro
 
 def test_table_8_2_moving_sensors_beat_every_static_deployment(tmp_path, processes):
     """Table 8.2 at N = 20: the seed's ordering doc < sgd < every static deployment on the cost J
-    (measured over DDS: −0.266, −0.125, best static −0.075), and doc and sgd both detect more tracks
+    (measured over DDS: −0.266, −0.125, best static −0.075; again 2026-12-14: −0.260, −0.125, −0.075), and doc and sgd both detect more tracks
     than the best static deployment.
     The seed's doc > sgd holds at full scale (N = 250, README: doc 453, sgd 329 of 1000 tracks; there,
     unlike the seed, the static deployments beat both — uniform 869) but not at this N (over DDS:

@@ -47,22 +47,26 @@ def _energy_at_start(scorer, positions_m, velocity_ms):
     return scorer.frame_lagrangian[0][1]['energy']
 
 
-@pytest.mark.parametrize('scale', [0.0, 1.0])
-def test_energy_is_scored_on_the_control_relative_to_the_current(scale):
-    """ch7_currents: the planner's u is the velocity relative to the flow (7.8). Robots drifting
-    with the current use no control; robots holding station against it use u = −ν(x). Scoring the
-    velocity over ground instead gets both backwards (energy > 0 drifting, 0 holding)."""
+def _robots_north_of_the_eddy():
     scenario = load_named_scenario('ch7_currents')
     rng = np.random.default_rng(3)
-    positions = np.column_stack([rng.uniform(15e3, 18e3, 30), rng.uniform(10e3, 12e3, 30)])   # north of the eddy
+    positions = np.column_stack([rng.uniform(15e3, 18e3, 30), rng.uniform(10e3, 12e3, 30)])
     flow = current_velocity(positions, scenario.currents)
     assert np.linalg.norm(flow, axis=1).min() > 0.02                      # the current is felt there
-    energy = _energy_at_start(SwarmScorer(scenario), positions, scale * flow)
-    if scale == 1.0:
-        assert energy == pytest.approx(0.0, abs=1e-12)
-    else:
-        # û is the kernel average of −ν(x_i) and the term ∫℘̂ ûᵀRû dx is quadratic in û: moving
-        # over ground at 3ν (u = +2ν) costs four times as much as holding station (u = −ν).
-        assert energy > 0.0
-        doubled = _energy_at_start(SwarmScorer(scenario), positions, flow * 3.0)
-        assert doubled == pytest.approx(4.0 * energy, rel=1e-9)
+    return scenario, positions, flow
+
+
+def test_robots_drifting_with_the_current_use_no_energy():
+    """ch7_currents: the planner's u is the velocity relative to the flow (7.8), so robots carried
+    by the current use no control (scoring the velocity over ground would charge them)."""
+    scenario, positions, flow = _robots_north_of_the_eddy()
+    assert _energy_at_start(SwarmScorer(scenario), positions, flow) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_robots_holding_station_against_the_current_use_energy():
+    """Holding station is u = −ν(x) (scoring the velocity over ground would charge nothing). The
+    term ∫℘̂ ûᵀRû dx is quadratic in û: moving over ground at 3ν (u = +2ν) costs four times as much."""
+    scenario, positions, flow = _robots_north_of_the_eddy()
+    holding = _energy_at_start(SwarmScorer(scenario), positions, np.zeros_like(flow))
+    assert holding > 0.0
+    assert _energy_at_start(SwarmScorer(scenario), positions, 3.0 * flow) == pytest.approx(4.0 * holding, rel=1e-9)
