@@ -9,7 +9,8 @@ gossip_variant : str   'push_pull' (the paper's protocol) | 'overhear' | 'exchan
 goal_density : str     sgd/assignment on a coverage scenario: goal_density.npz (`doc-swarm plan --static-goal`)
 stats_period : int     ticks between /doc/agent_stats reports
 
-Per /clock tick t: integrate from the previous tick to t in control_dt steps (steering down the
+Per /clock tick t: merge the gossip already delivered (rclpy would hand it over one message per wait,
+after the step), integrate from the previous tick to t in control_dt steps (steering down the
 potential of the policy), gossip (beacon + push on the neighbourhood topic of its cell; doc only, the
 baselines never use ℘̂), publish its
 state stamped t. With ``control.feedforward`` a doc robot adopts a plan once it also holds that
@@ -23,7 +24,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
 from doc_msgs_py import topics
-from doc_msgs_py.runtime import spin_nodes
+from doc_msgs_py.runtime import spin_nodes, take_pending
 from doc_msgs_py.codecs import (AgentState, DecodeError, KernelMessage, KeyValueReport, decode_clock,
                                 decode_kernel_message, decode_plan, decode_plan_velocity, encode_agent_state,
                                 encode_kernel_message, encode_report)
@@ -71,6 +72,7 @@ class AgentNode(Node):
         self.t = 0.0
         self._turn_rate = 0.0      # rad/s, mean over the last tick
         self.ticks = 0
+        self.gossip_taken_before_step = 0       # gossip taken just before a step that the executor had not yet handed over
         self.malformed = {'gossip': 0, 'plan': 0, 'plan_velocity': 0, 'clock': 0}
         self._received_plan = self._received_velocity = None
         cell = self.setup.scenario.agents.comm_radius
@@ -193,9 +195,15 @@ class AgentNode(Node):
         if self.core.set_plan(self.setup.plan_field(plan, velocity)):
             self.get_logger().info(f'following plan v{plan.version}' + (' with its velocity' if velocity else ''))
 
+    def take_pending_gossip(self) -> None:
+        """Merge every gossip message already delivered (see :func:`take_pending`) before a step."""
+        for subscription in self._gossip_subs.values():
+            self.gossip_taken_before_step += take_pending(subscription, self._on_gossip)
+
     def _on_clock(self, msg) -> None:
         t = decode_clock(msg)
         if t > self.t:
+            self.take_pending_gossip()
             heading = self.core.pose[2]
             self.core.step(self.t / self.setup.T, (t - self.t) / self.setup.T)
             self.finish_tick(t, heading)
@@ -220,6 +228,7 @@ class AgentNode(Node):
     def publish_stats(self) -> None:
         values = {k: float(v) for k, v in self.core.counters.items()}
         values.update({f'malformed_{k}': float(v) for k, v in self.malformed.items()})
+        values['taken_before_step'] = float(self.gossip_taken_before_step)
         values['kernels_known'] = float(self.core.kernel_rows().shape[0])
         values['ticks'] = float(self.ticks)
         self._stats_pub.publish(encode_report(KeyValueReport(f'robot_{self.robot_id}', values), stamp=self.t))

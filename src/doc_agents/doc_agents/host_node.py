@@ -61,6 +61,7 @@ def hosted_nodes() -> list:
     agents = [AgentNode(robot_id=i, own_clock=False, radio=radio) for i in range(first, first + count)]
 
     def on_clock(msg):
+        radio.take_pending()
         radio.flush()               # what arrived since the last hand-over is merged before the step
         step_together(agents, decode_clock(msg))
 

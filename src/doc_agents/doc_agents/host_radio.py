@@ -8,12 +8,14 @@ its robots listens on, decodes each message once and hands it to the robots it c
 on that cell, a directed message only to its addressee — as
 :class:`~doc_agents.gossip.InProcessRadio` delivers them. Range, staleness and merging remain each
 robot's own (:meth:`~doc_agents.gossip.GossipAgent.receive`). Deliveries are queued per robot and
-handed over in one batch — by a short timer, and before every tick is stepped.
+handed over in one batch — by a short timer, and before every tick is stepped, after taking every
+message already delivered (:meth:`HostRadio.take_pending`).
 """
 from __future__ import annotations
 
 from doc_msgs_py import topics
 from doc_msgs_py.codecs import DecodeError, decode_kernel_message
+from doc_msgs_py.runtime import take_pending
 
 from .gossip import BROADCAST
 
@@ -57,7 +59,13 @@ class HostRadio:
                     topics.GOSSIP_CELL.msg_type, topics.gossip_cell_topic(*cell),
                     lambda msg, cell=cell: self._on_message(cell, msg), topics.GOSSIP_CELL.qos)
 
-    def _on_message(self, cell, msg) -> None:
+    def take_pending(self) -> None:
+        """Queue every message already delivered on the host's cells, which the executor would
+        otherwise hand over one per cell per wait (see :func:`doc_msgs_py.runtime.take_pending`)."""
+        for cell, subscription in list(self._subscriptions.items()):
+            take_pending(subscription, lambda msg, cell=cell: self._on_message(cell, msg, late=True))
+
+    def _on_message(self, cell, msg, late: bool = False) -> None:
         listeners = self._listeners.get(cell)
         if not listeners:
             return
@@ -71,6 +79,7 @@ class HostRadio:
         message = None
         for robot_id in recipients(wire.sender_id, wire.dest_id, listeners, self.overhear):
             agent = listeners[robot_id]
+            agent.gossip_taken_before_step += late
             if message is None:                 # the host's robots share one SwarmSetup (units)
                 message = agent.gossip_from_wire(wire)
             self._queued.setdefault(robot_id, (agent, []))[1].append(message)

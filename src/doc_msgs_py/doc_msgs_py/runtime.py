@@ -27,3 +27,19 @@ def spin_nodes(make_nodes, args=None, before_destroy=None) -> None:
                     pass
             node.destroy_node()
         rclpy.try_shutdown()
+
+
+def take_pending(subscription, callback) -> int:
+    """Run ``callback`` on every message already queued on ``subscription``; returns how many.
+
+    rclpy's executor takes one message per ready subscription per wait, so a node busy with one
+    /clock tick after another drains a gossip backlog at one message per tick, and what it merges
+    before a step then depends on the machine's load. Called before a tick is stepped, this makes
+    the step see everything delivered by then.
+    """
+    taken = 0
+    with subscription.handle:
+        while (message := subscription.handle.take_message(subscription.msg_type, subscription.raw)) is not None:
+            callback(message[0])
+            taken += 1
+    return taken
