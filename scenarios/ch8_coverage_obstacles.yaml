@@ -16,7 +16,7 @@ time:
   control_dt: 0.000833333333333333            # seed 8.3: integration time step delta t = 3 s (= 1/1200 h)
   tick: 0.05                                  # chosen: 3 min of sim time per sim_clock tick (60 control steps)
 obstacles:                                    # seed Fig 8.8 (solid black); number, shapes and sizes chosen:
-  - {type: polygon, points: [[6.5, 7.0], [7.5, 7.0], [7.5, 11.0], [6.5, 11.0]]}     # chosen: a wall west of the target origins, between p0 and the NW-bound tracks
+  - {type: polygon, points: [[6.5, 7.0], [7.5, 7.0], [7.5, 11.0], [6.5, 11.0]]}     # chosen: a wall west of the target origins, where the NW-bound tracks head
   - {type: circle, center: [11.5, 11.5], radius: 1.0}                             # chosen: on the NNE-bound tracks, where sensors cannot sit
   - {type: polygon, points: [[9.0, 2.5], [11.5, 2.5], [11.5, 3.5], [9.0, 3.5]]}     # chosen: a bar south of the target origins
 agents:
@@ -28,8 +28,8 @@ agents:
   comm_radius: 2.5                            # chosen: ~5 cells; 250 sensors over a few km stay connected, d << N
   kde_bandwidth: 0.55                         # chosen: about one grid cell; Silverman's 2-D rule sigma*N^(-1/6) = 0.4-0.56 km for sigma = 1-1.4 km, N = 250
   lookahead: 0.05                             # chosen: delta t of (5.1) = one tick (3 min)
-initial:                                      # seed Fig 8.8(a) p0; numbers chosen: a compact deployment south-west of the wall, 5.0-7.8 km from the target-origin means (10-15.5 h at v; README Table 8.2: this is why the statics beat DOC here)
-  gmm: [{weight: 1.0, mean: [5.0, 5.5], cov: [[1.0, 0.0], [0.0, 1.0]]}]   # chosen: one Gaussian at (5, 5.5) km, sigma 1 km
+initial:                                      # seed Fig 8.8(a) p0, a picture only; numbers chosen within reach of the tracks, as the seed's sgd row implies (its sgd sensors, driving to the static optimum, saw 847 tracks, twice its statics): 2.2-5.2 km from the target-origin means (4.5-10.3 h at v); README Table 8.2 gives the runs with the earlier choice (5, 5.5), 5.0-7.8 km away
+  gmm: [{weight: 1.0, mean: [8.0, 5.0], cov: [[1.0, 0.0], [0.0, 1.0]]}]   # chosen: one Gaussian at (8, 5) km, sigma 1 km, south of the target origins, east of the wall, 1.8 km from the bar
 objective:
   type: coverage                              # seed (8.15)
   weights: {coverage: 1.0, obstacle: 0.02, energy: 0.1}   # seed 8.3: w_s = 1, w_r = 0.02, w_e = 0.1
@@ -56,7 +56,7 @@ control:
   feedforward: true                           # beyond the paper, as quickstart: without it agents lag a plan that moves at their top speed
   feedback_gain: 0.25                         # chosen: as quickstart
 planner:
-  method: indirect                            # chosen: the seed's direct method (z = 6 GMM) found no iterate within the speed bound after its first here (measured: J -0.10, sensors left at p0, 817 s); indirect: J -4.37 in 145 s. --method direct runs the seed's method
+  method: indirect                            # chosen: the seed's direct method (z = 6 GMM) found no iterate within the speed bound after its first here (measured with the earlier p0 at (5, 5.5): J -0.10, sensors left at p0, 817 s; indirect: J -4.37 in 145 s). --method direct runs the seed's method
   components: 6                               # seed 8.3: z = 6 for --method direct
   basis: 6                                    # chosen: 6 x 6 hat functions (3.2 km spacing), measured above
   max_iter: 200                               # chosen: iteration cap

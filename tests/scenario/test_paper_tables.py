@@ -6,7 +6,7 @@ lowered (CI's budget), runs the policies of one table, and asserts the seed's or
 navigation (Figs 7.1-7.16) — doc's KL(℘̂‖g) final/initial ≤ 0.3 and no obstacle violations;
 Table 7.1 — indirect J ≤ direct J and doc J < sgd J; Table 8.1 — doc detects more tracks than every
 static deployment; Table 8.2 — doc J < sgd J < every static J, and doc and sgd > the best static
-deployment in detections (doc > sgd in detections holds at N = 250, not at N = 20: see that test).
+deployment in detections (doc > sgd in detections too, at N = 250 and narrowly at N = 20: see that test).
 The full-scale tables (N = 500 / 100 / 250) are in the README, measured by the same command.
 
 Processes: ch7_obstacles runs one process per robot (20 processes); the other scenarios host 5
@@ -86,16 +86,14 @@ def test_table_8_1_doc_detects_more_tracks_than_static_deployments(tmp_path, pro
 
 
 def test_table_8_2_moving_sensors_beat_every_static_deployment(tmp_path, processes):
-    """Table 8.2 at N = 20: the seed's ordering doc < sgd < every static deployment on the cost J
-    (measured over DDS: −0.266, −0.125, best static −0.075; again 2026-12-14: −0.260, −0.125, −0.075), and doc and sgd both detect more tracks
-    than the best static deployment.
-    The seed's doc > sgd holds at full scale (N = 250, README: doc 453, sgd 329 of 1000 tracks; there,
-    unlike the seed, the static deployments beat both — uniform 869) but not at this N (over DDS:
-    doc 122, sgd 146, statics 0-1; doc's J −0.27 is the best): with 20 sensors and k = 3 the optimal
-    P_s is ~0.03 and the plan spreads them thin, while sgd's goal samples cluster where the targets
-    end. At N = 50
-    (in-process doc 286, sgd 261; over DDS doc 251) the margin is within the track Monte Carlo's
-    noise (±14), and the five runs took > 2900 s on the loaded 2-core machine."""
+    """Table 8.2 at N = 20: the seed's ordering doc < sgd < every static deployment on the cost J,
+    and doc and sgd both detect more tracks than the best static deployment (over DDS, 2026-12-16,
+    p0 at (8, 5) km: J doc −1.52, sgd −1.50, best static −0.075; detections 284, 272, statics 0-1).
+    Doc's margin over sgd is small here (with 20 sensors and k = 3 the optimal P_s is small and the
+    plan spreads them thin, while sgd's goal samples cluster where the targets end), so only J is
+    ordered between them; with the earlier p0 at (5, 5.5) km, 5-8 km from the target origins,
+    sgd detected more than doc at this N (146 vs 122) though doc's J was the best (−0.27).
+    The full-scale rows (N = 250) are in the README."""
     rows = compare(tmp_path, processes, 'ch8_coverage_obstacles', 'doc,sgd,uniform,grid,random')
     best_static = max(rows[s]['detections'] for s in ('uniform', 'grid', 'random'))
     assert rows['doc-indirect']['detections'] > best_static, rows
