@@ -100,3 +100,27 @@ def test_invalid_scenario_exits_2_before_anything_starts(tmp_path):
     assert result.stderr.strip().splitlines()[-1] == \
         'doc-swarm: invalid scenario: agents.count: must be a positive integer, got -3'
     assert not out.exists()
+
+
+def test_ctrl_c_stops_every_node_and_exits_130(tmp_path):
+    """SIGINT to the launcher mid-run (what Ctrl-C sends): one line on stderr, no traceback, exit 130,
+    and no node left running."""
+    scenario = write_scenario(tmp_path, **{'agents.count': 4, 'time.horizon': 200.0})
+    out = tmp_path / 'run'
+    launcher = subprocess.Popen(doc_swarm('run', str(scenario), '--out', str(out), '--domain-id', str(DOMAIN_ID)),
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 300
+        clock_log = out / 'logs' / 'sim_clock.log'
+        while not clock_log.exists() or 'starting with' not in clock_log.read_text():
+            assert time.monotonic() < deadline and launcher.poll() is None, launcher.communicate()
+            time.sleep(0.5)
+        launcher.send_signal(signal.SIGINT)
+        stdout, stderr = launcher.communicate(timeout=120)
+    finally:
+        if launcher.poll() is None:
+            os.killpg(launcher.pid, signal.SIGKILL)
+    assert launcher.returncode == 130, stdout[-2000:] + stderr[-3000:]
+    assert 'Traceback' not in stderr, stderr[-3000:]
+    assert stderr.strip().splitlines()[-1] == 'doc-swarm run: interrupted, stopping every node'
+    assert processes_referring_to(out) == [], 'a node outlived the interrupted launcher'

@@ -71,7 +71,9 @@ class Watcher:
         from doc_msgs_py import topics
         from doc_msgs_py.codecs import DecodeError, decode_clock, decode_report
         self._rclpy = rclpy
-        rclpy.init()
+        # No rclpy signal handlers: Ctrl-C / SIGTERM must reach cmd_run as KeyboardInterrupt, which
+        # stops every node; rclpy's would shut the context down and surface as a traceback.
+        rclpy.init(signal_handler_options=rclpy.SignalHandlerOptions.NO)
         self.node = rclpy.create_node('doc_swarm_launcher')
         self.status = None
         self.clock = 0.0
