@@ -102,13 +102,17 @@ def test_invalid_scenario_exits_2_before_anything_starts(tmp_path):
     assert not out.exists()
 
 
-def test_ctrl_c_stops_every_node_and_exits_130(tmp_path):
+@pytest.mark.parametrize('inherited', ['default', 'ignored'])
+def test_sigint_stops_every_node_and_exits_130(tmp_path, inherited):
     """SIGINT to the launcher mid-run (what Ctrl-C sends): one line on stderr, no traceback, exit 130,
-    and no node left running."""
+    and no node left running — also when the launcher starts with SIGINT ignored, as a background
+    job of a script does (that case once ended in rclpy's ExternalShutdownException traceback)."""
     scenario = write_scenario(tmp_path, **{'agents.count': 4, 'time.horizon': 200.0})
     out = tmp_path / 'run'
     launcher = subprocess.Popen(doc_swarm('run', str(scenario), '--out', str(out), '--domain-id', str(DOMAIN_ID)),
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                                preexec_fn=(lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+                                if inherited == 'ignored' else None)
     try:
         deadline = time.monotonic() + 300
         clock_log = out / 'logs' / 'sim_clock.log'

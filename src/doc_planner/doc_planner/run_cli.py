@@ -71,8 +71,8 @@ class Watcher:
         from doc_msgs_py import topics
         from doc_msgs_py.codecs import DecodeError, decode_clock, decode_report
         self._rclpy = rclpy
-        # No rclpy signal handlers: Ctrl-C / SIGTERM must reach cmd_run as KeyboardInterrupt, which
-        # stops every node; rclpy's would shut the context down and surface as a traceback.
+        # No rclpy signal handlers: cmd_run's own turn SIGINT / SIGTERM into KeyboardInterrupt, which
+        # stops every node; rclpy's would shut the context down and end the run in a traceback.
         rclpy.init(signal_handler_options=rclpy.SignalHandlerOptions.NO)
         self.node = rclpy.create_node('doc_swarm_launcher')
         self.status = None
@@ -268,7 +268,9 @@ def cmd_run(args) -> int:
     if args.agents_per_process < 1:
         print('doc-swarm run: --agents-per-process must be at least 1', file=sys.stderr)
         return 2
-    previous = signal.signal(signal.SIGTERM, _interrupt)
+    # Also when SIGINT arrives ignored (a background job of a script): Python then installs no
+    # KeyboardInterrupt of its own, and an interrupt must still stop every node.
+    previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         report = launcher.run()
     except RunFailed as exc:
@@ -279,7 +281,8 @@ def cmd_run(args) -> int:
         return 130
     finally:
         launcher.stop()
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     from .report_plots import render_run_plots
     pngs = render_run_plots(launcher.out)
     print(f'{scenario.name}: run complete, report {launcher.out / "report.json"}')
