@@ -18,6 +18,11 @@ def spin_nodes(make_nodes, args=None, before_destroy=None) -> None:
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        # A callback (or the wait) that ran into the shutdown of SIGINT/SIGTERM — "publisher's context
+        # is invalid" — is part of stopping, not a failure; anything else is.
+        if rclpy.ok():
+            raise
     finally:
         for node in nodes:
             if before_destroy is not None:
