@@ -62,7 +62,7 @@ class HostRadio:
     def take_pending(self) -> None:
         """Queue every message already delivered on the host's cells, which the executor would
         otherwise hand over one per cell per wait (see :func:`doc_msgs_py.runtime.take_pending`)."""
-        for cell, subscription in list(self._subscriptions.items()):
+        for cell, subscription in self._subscriptions.items():
             take_pending(subscription, lambda msg, cell=cell: self._on_message(cell, msg, late=True))
 
     def _on_message(self, cell, msg, late: bool = False) -> None:
