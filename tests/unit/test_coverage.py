@@ -1,5 +1,6 @@
 """Probabilistic track coverage P_s (8.9)-(8.14): checked against a geometric Monte Carlo of sensors and
-tracks, finite differences, scipy's distributions and the DESIGN §8 anchor."""
+tracks (also on both examples of seed 8.3 at several sensor ranges), finite differences and scipy's
+distributions."""
 import numpy as np
 import pytest
 from scipy.stats import binom, multivariate_normal, poisson
@@ -27,33 +28,42 @@ def _densities():
     return {name: f / GRID.integrate(f) for name, f in fields.items()}
 
 
-def _monte_carlo(p, s0, rng, n_trials=40000):
-    """Independent estimate: draw a track and N sensors per trial, count sensors within r of the track."""
-    w, m, c = TARGET
+def _monte_carlo(p, s0, rng, n_trials=40000, grid=GRID, target=TARGET, headings=HEADINGS, track_length=SPEED * 10.0,
+                 r=RANGE, n_sensors=N_SENSORS, k=K, chunk=4000):
+    """Independent estimate: draw a track and N sensors per trial, count sensors within r of the
+    part [s0, ℓ] of the track; returns (fraction detected by ≥ k sensors, its standard error)."""
+    w, m, c = (np.asarray(a, float) for a in target)
     chol = np.linalg.cholesky(c)
-    origins = np.empty((0, 2))
-    while len(origins) < n_trials:                  # origins conditioned on the workspace
-        comp = rng.choice(2, size=n_trials, p=w)
-        pts = m[comp] + np.einsum('nij,nj->ni', chol[comp], rng.standard_normal((n_trials, 2)))
-        inside = (pts[:, 0] >= 0) & (pts[:, 0] <= 10) & (pts[:, 1] >= 0) & (pts[:, 1] <= 8)
-        origins = np.vstack([origins, pts[inside]])
-    origins = origins[:n_trials]
-    widths = HEADINGS[:, 1] - HEADINGS[:, 0]
-    pick = rng.choice(2, size=n_trials, p=widths / widths.sum())
-    theta = HEADINGS[pick, 0] + rng.random(n_trials) * widths[pick]
-    e = np.column_stack([np.cos(theta), np.sin(theta)])
-    start, end = origins + s0 * e, origins + SPEED * 10.0 * e
-    mass = (p * GRID.cell_area).ravel()
-    cell = rng.choice(mass.size, size=(n_trials, N_SENSORS), p=mass / mass.sum())
-    iy, ix = np.divmod(cell, GRID.nx)
-    sx = (ix + rng.random(cell.shape)) * GRID.dx
-    sy = (iy + rng.random(cell.shape)) * GRID.dy
-    seg = end - start
-    t = ((sx - start[:, :1]) * seg[:, :1] + (sy - start[:, 1:]) * seg[:, 1:]) / np.maximum((seg ** 2).sum(1), 1e-300)[:, None]
-    t = np.clip(t, 0.0, 1.0)
-    dist2 = (sx - start[:, :1] - t * seg[:, :1]) ** 2 + (sy - start[:, 1:] - t * seg[:, 1:]) ** 2
-    detected = (dist2 <= RANGE ** 2).sum(1) >= K
-    return detected.mean(), detected.std() / np.sqrt(n_trials)
+    heading_iv = np.asarray(headings, float)
+    widths = heading_iv[:, 1] - heading_iv[:, 0]
+    mass = (p * grid.cell_area).ravel()
+    hits = 0
+    for done in range(0, n_trials, chunk):            # chunks keep (trials, N) arrays small
+        n = min(chunk, n_trials - done)
+        origins = np.empty((0, 2))
+        while len(origins) < n:                       # origins conditioned on the workspace
+            comp = rng.choice(len(w), size=n, p=w / w.sum())
+            pts = m[comp] + np.einsum('nij,nj->ni', chol[comp], rng.standard_normal((n, 2)))
+            inside = ((pts[:, 0] >= grid.x_min) & (pts[:, 0] <= grid.x_max)
+                      & (pts[:, 1] >= grid.y_min) & (pts[:, 1] <= grid.y_max))
+            origins = np.vstack([origins, pts[inside]])
+        origins = origins[:n]
+        pick = rng.choice(len(widths), size=n, p=widths / widths.sum())
+        theta = heading_iv[pick, 0] + rng.random(n) * widths[pick]
+        e = np.column_stack([np.cos(theta), np.sin(theta)])
+        start, end = origins + s0 * e, origins + track_length * e
+        cell = rng.choice(mass.size, size=(n, n_sensors), p=mass / mass.sum())
+        iy, ix = np.divmod(cell, grid.nx)
+        sx = grid.x_min + (ix + rng.random(cell.shape)) * grid.dx
+        sy = grid.y_min + (iy + rng.random(cell.shape)) * grid.dy
+        seg = end - start
+        t = (((sx - start[:, :1]) * seg[:, :1] + (sy - start[:, 1:]) * seg[:, 1:])
+             / np.maximum((seg ** 2).sum(1), 1e-300)[:, None])
+        t = np.clip(t, 0.0, 1.0)
+        dist2 = (sx - start[:, :1] - t * seg[:, :1]) ** 2 + (sy - start[:, 1:] - t * seg[:, 1:]) ** 2
+        hits += int(((dist2 <= r ** 2).sum(1) >= k).sum())
+    frac = hits / n_trials
+    return frac, np.sqrt(max(frac * (1 - frac), 1.0 / n_trials) / n_trials)
 
 
 @pytest.fixture(scope='module')
@@ -147,16 +157,53 @@ def test_target_density_moves_with_the_mean_heading():
     np.testing.assert_allclose(mean, expected, atol=0.02)
 
 
-def test_uniform_hundred_sensors_anchor_design_section_8():
-    """DESIGN §8: uniform deployment of 100 sensors, r = 0.55 km, k = 2, 3 km tracks -> ~49 %."""
-    grid = Grid(0.0, 16.0, 0.0, 16.0, 30, 30)
-    ch8_target = ([0.5, 0.5], [[2.0, 2.0], [3.0, 4.0]], [np.eye(2), np.eye(2)])
-    cov = TrackCoverage(grid, np.arange(16.0), ch8_target, [[0.0, 0.52]], 0.2, 0.55, 100, 2)
-    uniform = np.full(grid.shape, 1.0 / 256.0)
-    assert cov.probability(0, uniform) == pytest.approx(0.49, abs=0.03)
+# The two examples of seed 8.3 on the planner's 30 × 30 grid of the 16 km ROI (km, h): (8.18)-(8.19)
+# with N = 100, k = 2, and (8.20)-(8.21) with N = 250, k = 3; 3 km tracks (0.2 km/h over 15 h).
+CH8_GRID = Grid(0.0, 16.0, 0.0, 16.0, 30, 30)
+CH8 = {
+    'first': (([0.5, 0.5], [[2.0, 2.0], [3.0, 4.0]], [np.eye(2), np.eye(2)]), [[0.0, 0.52]], 100, 2,
+              ([3.0, 4.0], 1.5)),
+    'second': (([0.2, 0.2, 0.6], [[10.0, 6.0], [10.0, 9.0], [12.5, 7.5]], [np.eye(2), 1.5 * np.eye(2), 3 * np.eye(2)]),
+               [[0.70, 1.43], [2.18, 2.53]], 250, 3, ([10.5, 8.0], 2.0)),
+}
+
+
+def _ch8_density(kind, blob):
+    if kind == 'uniform':
+        return np.full(CH8_GRID.shape, 1.0 / 256.0)
+    f = multivariate_normal(blob[0], blob[1] ** 2 * np.eye(2)).pdf(CH8_GRID.centres()).reshape(CH8_GRID.shape)
+    return f / CH8_GRID.integrate(f)
+
+
+@pytest.mark.parametrize('example, kind, r, frame', [
+    ('first', 'uniform', 0.34, 0), ('first', 'uniform', 0.55, 0), ('first', 'uniform', 0.8, 0),
+    ('first', 'blob', 0.55, 5), ('second', 'uniform', 0.34, 0), ('second', 'uniform', 0.55, 0),
+    ('second', 'blob', 0.34, 0), ('second', 'blob', 0.55, 8)])
+def test_ps_of_the_paper_examples_agrees_with_monte_carlo_at_several_ranges(example, kind, r, frame):
+    """P_s (8.14) of both seed 8.3 examples at r = 0.34-0.8 km (the README's inferred ranges and one
+    beyond), uniform and clustered sensors, whole track and the part remaining at t_5 / t_8, against
+    a Monte Carlo of sensors and tracks: within 4 standard errors + 0.004 (the quadrature's < 2e-4
+    and the cell-averaged density). The cases span P_s ≈ 0.1-0.9, so a P_s that ignored r, N, k or
+    the window would miss most of them."""
+    target, headings, n, k, blob = CH8[example]
+    p = _ch8_density(kind, blob)
+    cov = TrackCoverage(CH8_GRID, np.arange(16.0), target, headings, 0.2, r, n, k)
+    mc, se = _monte_carlo(p, cov.segment_start(frame), np.random.default_rng(int(100 * r) + frame), n_trials=40000,
+                          grid=CH8_GRID, target=target, headings=headings, track_length=3.0, r=r, n_sensors=n, k=k)
+    assert se < 0.0026
+    assert abs(cov.probability(frame, p) - mc) < 4 * se + 0.004, (cov.probability(frame, p), mc, se)
+
+
+def test_remaining_window_decreases_and_full_window_is_constant_for_static_sensors():
+    target, headings, n, k, _ = CH8['first']
+    uniform = _ch8_density('uniform', None)
+    cov = TrackCoverage(CH8_GRID, np.arange(16.0), target, headings, 0.2, 0.55, n, k)
     series = cov.probability_series(uniform)
     assert np.all(np.diff(series) < 0)            # less track left to detect as time runs
-    full = TrackCoverage(grid, np.arange(16.0), ch8_target, [[0.0, 0.52]], 0.2, 0.55, 100, 2, window='full')
+    # At t_f only the track's end point is left: ≥ k of N uniform sensors within r of a point well
+    # inside W, each with probability πr²/|W|.
+    assert series[-1] == pytest.approx(binom.sf(k - 1, n, np.pi * 0.55 ** 2 / 256.0), rel=2e-3)
+    full = TrackCoverage(CH8_GRID, np.arange(16.0), target, headings, 0.2, 0.55, n, k, window='full')
     np.testing.assert_allclose(full.probability_series(uniform), series[0], rtol=1e-10)
 
 

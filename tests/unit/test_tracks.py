@@ -1,4 +1,4 @@
-"""Monte Carlo track-detection count (tables 8.1/8.2) against a brute-force loop and the DESIGN §8 anchor."""
+"""Monte Carlo track-detection count (tables 8.1/8.2) against a brute-force loop and against P_s (8.14)."""
 import numpy as np
 import pytest
 
@@ -71,18 +71,24 @@ def test_workspace_conditioning_keeps_origins_inside():
     assert origins.min() >= 0.0 and origins.max() <= 16.0
 
 
-def test_uniform_hundred_sensors_detect_about_half_the_tracks():
-    """DESIGN §8 anchor: 100 uniform sensors, r = 0.55 km, k = 2, 3 km tracks -> ~49 % (table 8.1: 488)."""
+@pytest.mark.parametrize('r', [0.34, 0.55, 0.8])
+def test_detected_fraction_of_uniform_sensors_is_the_ps_coverage_predicts(r):
+    """Table 8.1's uniform row: 100 uniform sensors, k = 2, 3 km tracks. The mean detected fraction
+    over 1000 sensor draws (50 tracks each; one draw's fraction has a standard deviation of ~0.17, the
+    swing the README reports for single runs) is the expectation P_s (8.14) of coverage.py, a
+    different computation (grid convolution vs exact segment distances), within 4 standard errors
+    (~0.022) — at three ranges whose P_s (0.24, 0.50, 0.74) are ~45 standard errors apart, so a count
+    that ignored r or k, or a P_s that did, fails."""
     rng = np.random.default_rng(8)
     fractions = []
-    for _ in range(40):                       # the sensor draw dominates the variance: average draws
+    for _ in range(1000):                     # the sensor draw dominates the variance: average draws
         sensors = rng.uniform(0.0, 16.0, size=(100, 2))
-        detected, total = count_track_detections(sensors, None, 500, TARGET, HEADINGS, 0.2, 0.55, 2, 0.0, 15.0, rng,
+        detected, total = count_track_detections(sensors, None, 50, TARGET, HEADINGS, 0.2, r, 2, 0.0, 15.0, rng,
                                                  workspace=(0, 16, 0, 16))
         fractions.append(detected / total)
-    assert np.mean(fractions) == pytest.approx(0.49, abs=0.06)
-    # ... and it is the expectation P_s predicts for that deployment.
     grid = Grid(0.0, 16.0, 0.0, 16.0, 30, 30)
-    ps = TrackCoverage(grid, np.arange(16.0), TARGET, HEADINGS, 0.2, 0.55, 100, 2).probability(
+    ps = TrackCoverage(grid, np.arange(16.0), TARGET, HEADINGS, 0.2, r, 100, 2).probability(
         0, np.full(grid.shape, 1 / 256.0))
-    assert np.mean(fractions) == pytest.approx(ps, abs=4 * np.std(fractions) / np.sqrt(len(fractions)))
+    se = np.std(fractions, ddof=1) / np.sqrt(len(fractions))
+    assert se < 0.007
+    assert np.mean(fractions) == pytest.approx(ps, abs=4 * se), (np.mean(fractions), ps, se)
