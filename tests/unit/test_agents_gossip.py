@@ -7,7 +7,7 @@ from scipy.spatial.distance import cdist
 from scipy.stats import multivariate_normal
 
 from doc_agents.gossip import (BEACON, BROADCAST, PUSH, REPLY, GossipAgent, GossipConfig, GossipMessage,
-                               simulate_gossip)
+                               InProcessRadio, simulate_gossip)
 from doc_planner.kde import kde
 
 
@@ -96,13 +96,70 @@ def test_out_of_range_message_is_dropped_not_merged():
     np.testing.assert_array_equal(replies[0].rows[:, 0], [0])  # exactly what the pusher lacked
 
 
-def test_loss_tolerated():
-    rng = np.random.default_rng(4)
+def _one_round_of_messages(seed):
+    """40 agents two lossless rounds into gossip (neighbours known, pushes addressed), and the
+    messages (beacons and pushes) they send in the third."""
+    rng = np.random.default_rng(seed)
     pos, _ = geometric_graph(rng, 40, 10.0, 3.0)
-    clean = simulate_gossip(pos, 3.0, np.random.default_rng(5))
-    lossy = simulate_gossip(pos, 3.0, np.random.default_rng(5), loss_prob=0.4)
-    assert lossy.rounds_to_full_knowledge is not None
-    assert lossy.deliveries_per_round.mean() < clean.deliveries_per_round.mean()
+    result = simulate_gossip(pos, 3.0, rng, rounds=2, until_converged=False)
+    return result.agents, pos, [m for a in result.agents for m in a.outgoing(3.0)]
+
+
+@pytest.mark.parametrize('p', [0.2, 0.5])
+def test_lossy_radio_drops_each_delivery_independently_with_probability_p(p):
+    """Each delivery is lost with probability p, independently of the message's other deliveries:
+    over 30 repeats the delivered count is Binomial(30·D₀, 1 − p) of the lossless D₀ (within 4σ),
+    every lossy inbox is a sub-multiset of the lossless one, the returned count is what the inboxes
+    hold, and broadcasts reach some but not all of their receivers as often as per-delivery loss
+    predicts — a radio that ignores p, drops everything, or drops whole messages fails."""
+    agents, pos, sent = _one_round_of_messages(4)
+    ids = [a.agent_id for a in agents]
+    assert {m.dest_id == BROADCAST for m in sent} == {True, False}      # beacons and addressed pushes
+    clean, d0, _ = InProcessRadio(3.0, np.random.default_rng(0)).deliver(sent, ids, pos)
+    assert d0 == sum(map(len, clean)) and d0 > 10 * len(agents)
+    reach = {}                                                           # message → lossless receivers
+    for k, box in enumerate(clean):
+        for m in box:
+            reach.setdefault(id(m), []).append(k)
+    lossy_radio = InProcessRadio(3.0, np.random.default_rng(1), loss_prob=p)
+    delivered, partial, partial_expected = 0, 0, 0.0
+    for _ in range(30):
+        boxes, d, nbytes = lossy_radio.deliver(sent, ids, pos)
+        assert d == sum(map(len, boxes)) and nbytes == sum(m.nbytes for box in boxes for m in box)
+        got = {}
+        for k, box in enumerate(boxes):
+            assert all(k in reach[id(m)] for m in box)                     # no new receivers
+            assert len({id(m) for m in box}) == len(box)                   # no duplicates
+            for m in box:
+                got[id(m)] = got.get(id(m), 0) + 1
+        delivered += d
+        for key, receivers in reach.items():
+            n = len(receivers)
+            if n >= 2:
+                partial += 0 < got.get(key, 0) < n
+                partial_expected += 1 - p ** n - (1 - p) ** n
+    trials = 30 * d0
+    assert abs(delivered - (1 - p) * trials) < 4 * np.sqrt(trials * p * (1 - p)), (delivered, (1 - p) * trials)
+    assert partial > 0.8 * partial_expected > 0, (partial, partial_expected)
+
+
+def test_gossip_reaches_full_knowledge_through_a_lossy_radio_and_not_through_a_dead_one():
+    """With 40 % of deliveries lost, push-pull still informs every agent on each of 3 graphs, in more
+    rounds than without loss but at most 3× as many (+2) (measured: 7-8 rounds clean, 12-17 lossy);
+    with every delivery lost nobody learns anything beyond its own kernel."""
+    clean_rounds, lossy_rounds = [], []
+    for seed in range(3):
+        pos, _ = geometric_graph(np.random.default_rng(20 + seed), 40, 10.0, 3.0)
+        clean = simulate_gossip(pos, 3.0, np.random.default_rng(seed))
+        lossy = simulate_gossip(pos, 3.0, np.random.default_rng(seed), loss_prob=0.4)
+        assert clean.rounds_to_full_knowledge is not None and lossy.rounds_to_full_knowledge is not None
+        clean_rounds.append(clean.rounds_to_full_knowledge)
+        lossy_rounds.append(lossy.rounds_to_full_knowledge)
+        assert lossy.rounds_to_full_knowledge <= 3 * clean.rounds_to_full_knowledge + 2, (clean_rounds, lossy_rounds)
+    assert np.mean(lossy_rounds) > np.mean(clean_rounds), (clean_rounds, lossy_rounds)
+    dead = simulate_gossip(pos, 3.0, np.random.default_rng(0), rounds=10, loss_prob=1.0)
+    assert dead.rounds_to_full_knowledge is None and dead.deliveries_per_round.sum() == 0
+    assert all(len(a.kernels) == 1 for a in dead.agents)
 
 
 def test_dead_agent_ages_out():
