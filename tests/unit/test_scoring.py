@@ -70,3 +70,38 @@ def test_robots_holding_station_against_the_current_use_energy():
     holding = _energy_at_start(SwarmScorer(scenario), positions, np.zeros_like(flow))
     assert holding > 0.0
     assert _energy_at_start(SwarmScorer(scenario), positions, 3.0 * flow) == pytest.approx(4.0 * holding, rel=1e-9)
+
+
+def test_robots_trapped_far_from_the_goal_mass():
+    """ch7_currents: g = N((16.5, 7) km, I km²) exceeds 1 % of its peak within √(2 ln 100) = 3.03 km
+    of its mean; a robot is trapped beyond 2 kernel widths (2 × 0.6 km) of those cells. Cell centres
+    (0.571 km apart) lie at most 0.41 km inside that disc's edge, so 0.5 km beyond the edge is
+    within reach and 2 km beyond is not."""
+    scenario = load_named_scenario('ch7_currents')
+    scorer = SwarmScorer(scenario)
+    edge = np.sqrt(2.0 * np.log(100.0))
+    km = np.array([[16.5, 7.0],                       # at the mean
+                   [16.5, 7.0 + edge + 0.5],          # just outside the 1 % disc: not trapped
+                   [16.5, 7.0 + edge + 2.0],          # 2 km beyond it: trapped
+                   [10.9, 7.0],                       # 0.6 km west of the right obstacle (issue 12): trapped
+                   [3.5, 9.0],                        # still at the start: trapped
+                   [np.nan, np.nan]])                 # not heard: not counted
+    out = scorer.tick(0.0, km * 1000.0, np.zeros((6, 2)))
+    assert out['robots_trapped'] == 3.0
+    assert scorer.trapped_summary() == {'robots_trapped': 3, 'robots_trapped_fraction': pytest.approx(3 / 5)}
+    assert scorer.trapped_radius == pytest.approx(1.2)
+
+
+def test_trapped_is_distance_to_the_nearest_goal_cell():
+    from doc_planner.scoring import goal_mass_cells, trapped_robots
+    centres = np.array([[0.0, 0.0], [1.0, 0.0], [5.0, 0.0]])
+    mass = goal_mass_cells(centres, np.array([[1.0, 0.005, 0.5]]))    # 0.005 < 1 % of the peak
+    np.testing.assert_array_equal(mass, [[0.0, 0.0], [5.0, 0.0]])
+    pts = np.array([[1.9, 0.0], [2.1, 0.0], [3.5, 0.0], [5.0, 2.5], [np.nan, 0.0]])
+    np.testing.assert_array_equal(trapped_robots(pts, mass, 2.0), [False, True, False, True, False])
+
+
+def test_no_trapped_metric_without_a_goal_density():
+    scorer = SwarmScorer(load_named_scenario('ch8_coverage'))
+    scorer.history_xy.append(np.array([[1000.0, 1000.0]]))
+    assert scorer.trapped_summary() == {'robots_trapped': None, 'robots_trapped_fraction': None}

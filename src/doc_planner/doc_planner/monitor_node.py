@@ -226,6 +226,7 @@ class MonitorNode(Node):
             'agents_never_heard': max(0, self.get_parameter('expected_agents').value - len(self.states)),
             'agents_lost_names': sorted(self.lost), 'messages': messages,
             'kernels_known_min': min(known) if known else None,
+            **sc.trapped_summary(),     # robots_trapped, robots_trapped_fraction (None for coverage)
         }
         out_dir = self.get_parameter('out_dir').value
         if out_dir:

@@ -6,13 +6,17 @@ L(t_k) of the planner's own cost terms evaluated on (℘̂, û), so the running 
 the planner's quadrature and is directly comparable with the plan's J. û is the kernel-weighted
 (Nadaraya–Watson) average of the agents' controls: their velocity over ground minus the current
 ν(x_i) (7.8), since the planner's u is the velocity relative to the flow. At the end, the track-detection Monte
-Carlo of tables 8.1/8.2 on the recorded positions. Everything is computed in scenario units.
+Carlo of tables 8.1/8.2 on the recorded positions, and (navigation scenarios) the robots trapped away
+from the goal: farther than two kernel widths from every cell where g exceeds 1 % of its peak — a
+robot stalled behind an obstacle, where sgd's straight pull and U_rep balance. Everything is
+computed in scenario units.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from doc_msgs_py.scenario import Scenario
 
@@ -27,6 +31,30 @@ from .problem import lagrangian
 # Where ℘̂ carries less than this fraction of its peak, û is not defined by any agent and is 0
 # (it is multiplied by ℘̂ in every cost term anyway).
 VELOCITY_SUPPORT = 1e-9
+# A robot is trapped when farther than this many kernel widths (agents.kde_bandwidth) from every
+# cell where g exceeds GOAL_MASS_FRACTION of its peak: beyond the reach of its own kernel's bulk, so
+# it adds nothing to ℘̂ where g has mass.
+TRAPPED_KERNEL_WIDTHS = 2.0
+GOAL_MASS_FRACTION = 0.01
+
+
+def goal_mass_cells(centres: np.ndarray, goal_density: np.ndarray, fraction: float = GOAL_MASS_FRACTION):
+    """Cell centres (M, 2) where the goal density exceeds ``fraction`` of its peak; ``centres``
+    (ny·nx, 2) row-major as :meth:`doc_planner.grid.Grid.centres`, ``goal_density`` (ny, nx)."""
+    g = np.asarray(goal_density, float).ravel()
+    return np.asarray(centres, float)[g > fraction * g.max()]
+
+
+def trapped_robots(positions, mass_centres, radius: float) -> np.ndarray:
+    """(N,) True for each robot at ``positions`` (N, 2) farther than ``radius`` from every point of
+    ``mass_centres`` (M, 2); NaN rows (robots not heard) are False."""
+    pts = np.atleast_2d(np.asarray(positions, float))
+    heard = np.isfinite(pts).all(axis=1)
+    out = np.zeros(pts.shape[0], bool)
+    if heard.any():
+        dist, _ = cKDTree(np.asarray(mass_centres, float)).query(pts[heard])
+        out[heard] = dist > radius
+    return out
 
 
 @dataclass
@@ -50,6 +78,8 @@ class SwarmScorer:
         self.goal = None if self.scaled.goal_density is None else KLTerm(self.scaled.goal_density, self.grid.cell_area)
         self.obstacles = scaled_obstacles(s)
         self._obstacle_cells = self.grid.obstacle_mask()
+        self.goal_mass = None if self.goal is None else goal_mass_cells(self.grid.centres(), self.goal.g)
+        self.trapped_radius = TRAPPED_KERNEL_WIDTHS * self.bandwidth
         self.plan_field = None
         if self.plan is not None:
             self.plan_field = PlanField(self.plan.times / self.T, self.plan.x / self.L, self.plan.y / self.L,
@@ -96,6 +126,8 @@ class SwarmScorer:
             plan_term = KLTerm(target, self.grid.cell_area)
             out['kl_plan'] = float(kl_divergence(p, plan_term.g, self.grid.cell_area, plan_term.floor))
             self.kl_plan.append(out['kl_plan'])
+        if self.goal_mass is not None:
+            out['robots_trapped'] = float(trapped_robots(xy, self.goal_mass, self.trapped_radius).sum())
         inside = int(inside_obstacles(xy, self.obstacles).sum()) if self.obstacles else 0
         self.violations += inside
         out['obstacle_violations'] = float(self.violations)
@@ -131,6 +163,16 @@ class SwarmScorer:
         return J, terms
 
     # ---------------------------------------------------------------- end of run
+    def trapped_summary(self) -> dict:
+        """``robots_trapped`` (count) and ``robots_trapped_fraction`` (of the robots heard) at the last
+        scored tick; both None on a coverage scenario (no g) or before any tick."""
+        if self.goal_mass is None or not self.history_xy:
+            return {'robots_trapped': None, 'robots_trapped_fraction': None}
+        xy = self.history_xy[-1] / self.L
+        heard = int(np.isfinite(xy).all(axis=1).sum())
+        n = int(trapped_robots(xy, self.goal_mass, self.trapped_radius).sum())
+        return {'robots_trapped': n, 'robots_trapped_fraction': n / heard if heard else None}
+
     def track_detections(self, rng: np.random.Generator) -> tuple:
         """(detected, total) target tracks over [T0, Tf] from the recorded positions (tables 8.1/8.2)."""
         cv = self.scenario.objective.coverage
