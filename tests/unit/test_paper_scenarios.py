@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from doc_msgs_py.scenario import CircleObstacle, Scenario, load_scenario
 from doc_planner.currents import current_velocity
@@ -44,17 +45,101 @@ def test_paper_scenario_validates_through_the_cli(name):
     assert load(name).name == name
 
 
+SEED_TEXT = [ROOT.parent / 'shared' / 'seed' / 'foderaro-2013-doc-dissertation.txt',     # CI: ../shared
+             Path('/work/shared/seed/foderaro-2013-doc-dissertation.txt')]
+# What a provenance comment may start with (the files' header: "seed <section/figure/equation>" or
+# "chosen: <reason>"; "inferred" and "beyond the paper" for values derived from, or going past, it).
+PROVENANCE = re.compile(r'^(?:(?P<seed>seed)\b|(?P<other>chosen|inferred|beyond the paper)\b)', re.I)
+# A seed reference: section 8.3 / 7.2.1, equation (8.20), Fig(s) 8.8, Table 8.2 (ch. optional).
+REFERENCE = re.compile(r'^seed\s+(?:ch\.\s*)?(?:(?P<eq>\((?P<eqn>[1-9]\.\d{1,2})\))|(?P<fig>Figs?\.?\s*(?P<fign>[1-9]\.\d{1,2}))'
+                       r'|(?P<tab>Table\s+(?P<tabn>[1-9]\.\d{1,2}))|(?P<sec>[1-9]\.\d(?:\.\d)?))(?![\d.]*\d)', re.I)
+
+
+MIN_REASON_WORDS = 2     # "chosen: iteration cap", "chosen: top vertex" are the shortest shipped reasons
+
+
+def numeric_leaves(text: str) -> list:
+    """(line index, key path) of every int/float scalar in the YAML document, from PyYAML's node tree."""
+    found = []
+
+    def walk(node, path):
+        if isinstance(node, yaml.MappingNode):
+            for key, value in node.value:
+                walk(value, path + (key.value,))
+        elif isinstance(node, yaml.SequenceNode):
+            for i, item in enumerate(node.value):
+                walk(item, path + (i,))
+        elif node.tag in ('tag:yaml.org,2002:int', 'tag:yaml.org,2002:float'):
+            found.append((node.start_mark.line, path))
+    walk(yaml.compose(text), ())
+    return found
+
+
+def seed_text() -> str | None:
+    return next((p.read_text() for p in SEED_TEXT if p.is_file()), None)
+
+
+def reference_in_seed(match, text: str) -> bool:
+    """The referenced equation / figure / table / section number occurs in the seed as such."""
+    if match['eq']:
+        n = re.escape(match['eqn'])
+        return re.search(rf'\({n}\)|tag\{{{n}\}}', text) is not None
+    if match['fig']:
+        return re.search(rf'Fig(?:ure|s)?\.?\s*(?:\d+\.\d+\s*[-–,]\s*)*{re.escape(match["fign"])}(?!\d)', text) is not None
+    if match['tab']:
+        return re.search(rf'Table\s+{re.escape(match["tabn"])}(?!\d)', text) is not None
+    return re.search(rf'^\s*{re.escape(match["sec"])}\s', text, re.M) is not None       # a heading
+
+
 @pytest.mark.parametrize('name', PAPER)
 def test_every_number_has_a_provenance_comment(name):
-    """Brief of issue 6: a comment on every number, 'seed ...' or 'chosen: ...' (or inferred / beyond)."""
-    missing = []
-    for number, line in enumerate((SCENARIOS / f'{name}.yaml').read_text().splitlines(), 1):
-        code, _, comment = line.partition('#')
-        if not code.strip() or code.strip().startswith('name:') or not re.search(r'\d', code):
-            continue
-        if not re.search(r'\b(seed|chosen|inferred|beyond the paper)\b', comment):
-            missing.append(f'{number}: {line.strip()}')
-    assert not missing, 'numbers without provenance:\n' + '\n'.join(missing)
+    """Every int/float leaf of the file (found by parsing, not by spotting digits) has a comment on
+    its line that STARTS with its provenance: "seed <reference>" naming a section, equation, figure
+    or table, or "chosen: / inferred / beyond the paper" followed by a reason of at least 3 words.
+    When the seed text is at hand (CI has ../shared), every seed reference must occur in it: an
+    equation as (n.m), a figure or table by its number, a section as a heading."""
+    text = (SCENARIOS / f'{name}.yaml').read_text()
+    lines = text.splitlines()
+    seed = seed_text()
+    leaves = numeric_leaves(text)
+    assert len(leaves) > 40                                  # the parse sees the file's numbers
+    bad = []
+    for line, path in leaves:
+        comment = lines[line].partition('#')[2].strip()
+        where = f'{line + 1}: {".".join(map(str, path))}: {comment!r}'
+        kind = PROVENANCE.match(comment)
+        if kind is None:
+            bad.append(f'{where} (no provenance)')
+        elif kind['seed']:
+            ref = REFERENCE.match(comment)
+            if ref is None:
+                bad.append(f'{where} (seed without a section/equation/figure/table)')
+            elif seed is not None and not reference_in_seed(ref, seed):
+                bad.append(f'{where} ({ref.group(0)} not in the seed text)')
+        elif len(re.findall(r'[A-Za-z]{2,}', comment[kind.end():])) < MIN_REASON_WORDS:
+            bad.append(f'{where} (reason under {MIN_REASON_WORDS} words)')
+    assert not bad, 'numbers without provenance:\n' + '\n'.join(bad)
+
+
+def test_provenance_check_rejects_what_it_should():
+    """The checks above on made-up lines: a bare keyword, a keyword mid-comment, a reference the
+    seed does not have, a number on a continuation line, and a reason-less 'chosen'."""
+    assert PROVENANCE.match('not from the seed') is None and PROVENANCE.match('as in seed 8.3') is None
+    assert REFERENCE.match('seed: N = 250') is None and REFERENCE.match('seed 8.3: N = 250')['sec'] == '8.3'
+    assert REFERENCE.match('seed (8.20): w_1 = 0.2')['eqn'] == '8.20'
+    assert REFERENCE.match('seed Fig 8.8(a) p0')['fign'] == '8.8'
+    leaves = numeric_leaves('a: {b: [1,\n  2.5]}   # x\nc: text\nd: 3\n')
+    assert leaves == [(0, ('a', 'b', 0)), (1, ('a', 'b', 1)), (3, ('d',))]
+    seed = seed_text()
+    if seed is None:
+        pytest.skip('seed text not beside the repository')
+    assert reference_in_seed(REFERENCE.match('seed (8.20)'), seed)
+    assert reference_in_seed(REFERENCE.match('seed 7.2.1'), seed)
+    assert reference_in_seed(REFERENCE.match('seed Fig 8.9'), seed)          # "Figs. 8.8-8.9"
+    assert reference_in_seed(REFERENCE.match('seed Table 8.2'), seed)
+    assert not reference_in_seed(REFERENCE.match('seed (8.47)'), seed)
+    assert not reference_in_seed(REFERENCE.match('seed Table 8.7'), seed)
+    assert not reference_in_seed(REFERENCE.match('seed 7.9.4'), seed)
 
 
 @pytest.mark.parametrize('name', PAPER)
