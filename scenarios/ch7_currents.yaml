@@ -44,13 +44,7 @@ objective:
   weights: {kl: 20.0, obstacle: 0.1, energy: 1.0}   # seed 7.2.1 weights w_d = 20, w_r = 0.1, w_e = 1 (7.2.2 reuses (7.3))
   obstacle: {eta: 1.0, rho0: 1.0}             # chosen (seed gives no eta, rho0 for (5.3)): felt within 1 km
 control:
-  w_a: 1.0                                    # chosen: (5.5) attraction weight
-  w_r: 1.0                                    # chosen: (5.5) repulsion weight; eta left to the plan-scaled default
   rho0: 1.0                                   # chosen: agents feel obstacles within 1 km
-  attraction: functional                      # beyond the paper, as quickstart: the law as printed let agents disperse (KL ratio 0.61 vs 0.20 on quickstart)
-  support_pull: 1.0                           # beyond the paper, as quickstart (0 = the paper)
-  feedforward: true                           # beyond the paper, as quickstart: without it agents lag a plan that moves at their top speed
-  feedback_gain: 0.25                         # chosen: as quickstart
 planner:
   method: indirect                            # seed 7.2.3, Table 7.1: indirect DOC (best J, 67.16); --method direct gives Figs 7.11-7.12
   components: 6                               # seed 7.2.1: z = 6 for --method direct

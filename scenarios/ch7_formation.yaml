@@ -41,13 +41,7 @@ objective:
   obstacle: {eta: 1.0, rho0: 1.0}             # chosen (seed gives no eta, rho0 for (5.3)): as ch7_obstacles
   formation: {edge: 2.0}                      # seed 7.2.1 / (7.6): equilateral triangle, constant edge a = 2
 control:
-  w_a: 1.0                                    # chosen: (5.5) attraction weight
-  w_r: 1.0                                    # chosen: (5.5) repulsion weight; eta left to the plan-scaled default
   rho0: 1.0                                   # chosen: agents feel obstacles within 1 km, twice the KDE bandwidth
-  attraction: functional                      # beyond the paper, as quickstart: the law as printed let agents disperse (KL ratio 0.61 vs 0.20 on quickstart)
-  support_pull: 1.0                           # beyond the paper, as quickstart (0 = the paper)
-  feedforward: true                           # beyond the paper, as quickstart: without it agents lag a plan that moves at their top speed
-  feedback_gain: 0.25                         # chosen: as quickstart
 planner:
   method: direct                              # seed 7.2.1: GMM + SQP; (7.6) acts on the GMM means, so direct only
   components: 3                               # seed 7.2.1: m = 3 mixture components (one per triangle vertex)

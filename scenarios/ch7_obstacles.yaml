@@ -35,13 +35,7 @@ objective:
   weights: {kl: 20.0, obstacle: 0.1, energy: 1.0}   # seed 7.2.1: w_d = 20, w_r = 0.1, w_e = 1
   obstacle: {eta: 1.0, rho0: 1.0}             # chosen (seed gives no eta, rho0 for (5.3)): eta = 1, felt within 1 km = 2 cells
 control:
-  w_a: 1.0                                    # chosen: (5.5) attraction weight (only the ratio w_r*eta/w_a matters for (7.5))
-  w_r: 1.0                                    # chosen: (5.5) repulsion weight; eta left to the plan-scaled default
   rho0: 1.0                                   # chosen: agents feel obstacles within 1 km, twice the KDE bandwidth
-  attraction: functional                      # beyond the paper, as quickstart: the law as printed (pointwise) let agents disperse (KL ratio 0.61 vs 0.20 measured on quickstart)
-  support_pull: 1.0                           # beyond the paper, as quickstart (0 = the paper)
-  feedforward: true                           # beyond the paper, as quickstart: without it agents lag a plan that moves at their top speed
-  feedback_gain: 0.25                         # chosen: as quickstart
 planner:
   method: direct                              # seed 7.2.1: GMM + SQP (the direct method of 6.1); --method indirect also works
   components: 6                               # seed 7.2.1: z = 6 mixture components

@@ -38,14 +38,6 @@ objective:
     heading: {intervals: [[0.0, 0.52]]}       # seed (8.19): f_theta = 1.92 = 1/0.52 rad^-1 on [0, 0.52] rad
     target_speed: 0.2                         # seed 8.3: v_T = 0.2 km/hr
     targets_mc: 1000                          # chosen: Table 8.1 counts detections out of what reads as 1000 tracks (DOC 998)
-control:
-  w_a: 1.0                                    # chosen: (5.5) attraction weight
-  w_r: 1.0                                    # chosen: (5.5) repulsion weight (no obstacles here)
-  rho0: 1.2                                   # chosen: twice the KDE bandwidth (the core's default rule)
-  attraction: functional                      # beyond the paper, as quickstart: the law as printed let agents disperse (KL ratio 0.61 vs 0.20 on quickstart)
-  support_pull: 1.0                           # beyond the paper, as quickstart (0 = the paper)
-  feedforward: true                           # beyond the paper, as quickstart: without it agents lag a plan that moves at their top speed
-  feedback_gain: 0.25                         # chosen: as quickstart
 planner:
   method: direct                              # seed 8.3: GMM with z = 6 components (the direct method of 6.1)
   components: 6                               # seed 8.3: z = 6

@@ -46,15 +46,10 @@ objective:
     target_speed: 0.2                         # seed 8.3: "as in the first example", v_T = 0.2 km/hr
     targets_mc: 1000                          # chosen: Table 8.2 counts detections out of what reads as 1000 tracks (DOC 933)
 control:
-  w_a: 1.0                                    # chosen: (5.5) attraction weight
-  w_r: 1.0                                    # chosen: (5.5) repulsion weight; eta left to the plan-scaled default
   rho0: 1.0                                   # chosen: agents feel obstacles within 1 km, about twice the KDE bandwidth
-  sgd_w_a: 1.0                                # seed 8.3: stochastic gradient baseline w_a = 1
-  sgd_w_b: 2.5                                # seed 8.3: stochastic gradient baseline w_b = 2.5
-  attraction: functional                      # beyond the paper, as quickstart: the law as printed let agents disperse (KL ratio 0.61 vs 0.20 on quickstart)
-  support_pull: 1.0                           # beyond the paper, as quickstart (0 = the paper)
-  feedforward: true                           # beyond the paper, as quickstart: without it agents lag a plan that moves at their top speed
-  feedback_gain: 0.25                         # chosen: as quickstart
+baselines:
+  grid_components: 17                         # seed 8.3: the grid formation has z = 17 components (those overlapping the obstacles removed)
+  random_components: 20                       # seed 8.3: the random deployment uses z = 20 components at least r from the obstacles
 planner:
   method: indirect                            # chosen: the seed's direct method (z = 6 GMM) found no iterate within the speed bound after its first here (measured with the earlier p0 at (5, 5.5): J -0.10, sensors left at p0, 817 s; indirect: J -4.37 in 145 s). --method direct runs the seed's method
   components: 6                               # seed 8.3: z = 6 for --method direct

@@ -29,15 +29,7 @@ objective:
   weights: {kl: 20.0, obstacle: 0.1, energy: 1.0}   # seed 7.2.1: w_d = 20, w_r = 0.1, w_e = 1
   obstacle: {eta: 1.0, rho0: 0.5}             # chosen: influence within 0.5 km of the block
 control:
-  w_a: 1.0                                    # (5.5) attraction weight
-  w_r: 1.0                                    # (5.5) repulsion weight; eta is scaled to the plan
   rho0: 0.6                                   # chosen: obstacle repulsion within 0.6 km
-  attraction: functional                      # beyond the paper: gradient of the global mismatch
-  support_pull: 1.0                           # beyond the paper: stragglers steer back to supp(p*)
-  feedforward: true                           # beyond the paper: steer along the planner's u*(x,t) plus feedback; KL(T) 3.6 vs 11.5 bits without (24 agents, in-process)
-  feedback_gain: 0.25                         # chosen: feedback share of the speed; 0.25 beat 0.5 on quickstart, ch7_currents, ch7_obstacles (in-process, N = 20-24)
-  # measured in-process (24 agents): KL final/initial 0.61 with the paper's law as printed,
-  # 0.33 functional, 0.20 functional + support pull
 planner: {method: indirect, components: 4, basis: 6, max_iter: 150}
 sim: {mode: lockstep, stale_timeout: 10.0}
 seed: 7

@@ -89,7 +89,7 @@ def test_valid_scenario_converts_to_si():
     ('obstacles.1.type', 'star', 'obstacles[1].type', 'must be one of'),
     ('objective.type', 'dance', 'objective.type', 'must be one of'),
     ('objective.weights', {'kl': -1}, 'objective.weights.kl', 'non-negative'),
-    ('objective.weights', {'speed': 1}, 'objective.weights.speed', 'must be one of'),
+    ('objective.weights', {'speed': 1}, 'objective.weights.speed', 'unknown key'),
     ('objective.coverage.k', 0, 'objective.coverage.k', 'positive integer'),
     ('objective.coverage.heading', {'intervals': [[1.0, 0.5]]}, 'objective.coverage.heading.intervals[0]',
      'low < high'),
@@ -143,3 +143,83 @@ def test_shipped_scenarios_are_valid():
     from pathlib import Path
     for path in sorted((Path(__file__).parents[2] / 'scenarios').glob('*.yaml')):
         load_scenario(path)
+
+
+@pytest.mark.parametrize('path, key, hint', [
+    ('control.feedforwrd', 'control.feedforwrd', 'did you mean control.feedforward?'),
+    ('agents.comm_raduis', 'agents.comm_raduis', 'did you mean agents.comm_radius?'),
+    ('polcy', 'polcy', 'did you mean policy?'),
+    ('comm_radius', 'comm_radius', 'it belongs in agents.comm_radius'),
+    ('initial.gmm.0.covariance', 'initial.gmm[0].covariance', 'did you mean initial.gmm[0].cov?'),
+    ('obstacles.1.centre', 'obstacles[1].centre', 'did you mean obstacles[1].center?'),
+    ('objective.coverage.sensor_rnage', 'objective.coverage.sensor_rnage',
+     'did you mean objective.coverage.sensor_range?'),
+    ('objective.coverage.target.gmm.1.wieght', 'objective.coverage.target.gmm[1].wieght',
+     'did you mean objective.coverage.target.gmm[1].weight?'),
+    ('planner.max_iters', 'planner.max_iters', 'did you mean planner.max_iter?'),
+    ('time.horizont', 'time.horizont', 'did you mean time.horizon?'),
+    ('sim.stale', 'sim.stale', 'did you mean sim.stale_timeout?'),
+    ('workspace.z', 'workspace.z', 'valid: x, y'),
+    ('baselines.grid', 'baselines.grid', 'did you mean baselines.grid_components?'),
+])
+def test_unknown_keys_are_rejected_with_the_nearest_valid_key(path, key, hint):
+    with pytest.raises(ScenarioError) as err:
+        parse_scenario(with_change(path, 1))
+    assert err.value.key == key
+    assert str(err.value) == f'{key}: unknown key ({hint})' or str(err.value) == f'{key}: unknown key here ({hint})'
+
+
+def test_cli_names_a_typo_and_exits_2(tmp_path):
+    path = tmp_path / 'typo.yaml'
+    path.write_text(yaml.safe_dump(with_change('control.feedforwrd', False)))
+    result = subprocess.run([sys.executable, '-m', 'doc_planner.cli', 'validate', str(path)],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2
+    assert result.stderr.strip() == ('doc-swarm: invalid scenario: control.feedforwrd: unknown key '
+                                     '(did you mean control.feedforward?)')
+
+
+def test_omitted_weights_take_the_seeds_and_zero_stays_zero():
+    s = parse_scenario(with_change('objective.weights', DELETE))     # coverage: seed 8.3
+    assert s.objective.weights == {'kl': 0.0, 'coverage': 1.0, 'obstacle': 0.02, 'energy': 0.1, 'formation': 0.0}
+    s = parse_scenario(with_change('objective.weights', {'coverage': 0, 'energy': 0}))
+    assert s.objective.weights['coverage'] == 0.0 and s.objective.weights['energy'] == 0.0
+    nav = with_change('objective', {'type': 'navigation'})
+    nav['goal'] = {'gmm': [{'weight': 1.0, 'mean': [12, 4], 'cov': [[1, 0], [0, 1]]}]}
+    s = parse_scenario(nav)                                            # navigation: seed 7.2.1
+    assert s.objective.weights == {'kl': 20.0, 'coverage': 0.0, 'obstacle': 0.1, 'energy': 1.0, 'formation': 0.0}
+
+
+def test_control_defaults_follow_the_plan_and_law_paper_is_the_printed_law():
+    s = parse_scenario(copy.deepcopy(BASE))                            # no control block
+    c = s.control
+    assert (c.law, c.attraction, c.support_pull, c.feedforward, c.feedback_gain) == \
+        ('doc', 'functional', 1.0, True, 0.25)
+    c = parse_scenario(with_change('control', {'law': 'paper'})).control
+    assert (c.law, c.attraction, c.support_pull, c.feedforward) == ('paper', 'pointwise', 0.0, False)
+    c = parse_scenario(with_change('control', {'law': 'paper', 'feedforward': True})).control
+    assert c.attraction == 'pointwise' and c.feedforward is True      # an explicit key beats the law
+    with pytest.raises(ScenarioError, match=r'^control\.law: must be one of doc, paper'):
+        parse_scenario(with_change('control', {'law': 'fancy'}))
+
+
+def test_formation_needs_the_direct_method_and_an_edge():
+    data = with_change('objective.weights', {'coverage': 1, 'formation': 5})
+    with pytest.raises(ScenarioError, match=r'^objective\.formation: is required'):
+        parse_scenario(data)
+    data['objective']['formation'] = {'edge': 2.0}
+    with pytest.raises(ScenarioError, match=r'^planner\.method: indirect cannot optimise the formation term'):
+        parse_scenario(data)
+    data['planner']['method'] = 'direct'
+    assert parse_scenario(data).objective.formation_edge == pytest.approx(2000.0)
+    data['objective']['weights']['formation'] = 0                  # zero stays zero, and needs no method
+    data['planner']['method'] = 'indirect'
+    assert parse_scenario(data).objective.weights['formation'] == 0.0
+
+
+def test_baseline_component_counts():
+    assert parse_scenario(copy.deepcopy(BASE)).baselines.grid_components == 16
+    s = parse_scenario(with_change('baselines', {'grid_components': 17, 'random_components': 20}))
+    assert (s.baselines.grid_components, s.baselines.random_components) == (17, 20)
+    with pytest.raises(ScenarioError, match=r'^baselines\.random_components: must be a positive integer'):
+        parse_scenario(with_change('baselines', {'random_components': 0}))

@@ -9,11 +9,14 @@ costs) in the scenario's own units, as the paper's weights assume.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import yaml
+
+from .scenario_schema import CONTROL_LAWS, REQUIRED, WEIGHT_DEFAULTS, Derived, default, first_unknown_key
 
 LENGTH_UNITS = {'m': 1.0, 'km': 1000.0}
 TIME_UNITS = {'s': 1.0, 'min': 60.0, 'h': 3600.0}
@@ -120,6 +123,7 @@ class ObjectiveSpec:
 
 @dataclass(frozen=True)
 class ControlSpec:
+    law: str                 # 'doc' | 'paper': which defaults the four keys below took (scenario_schema.CONTROL_LAWS)
     w_a: float               # attraction weight of (5.5)
     w_r: float               # repulsion weight of (5.5)
     eta: float | None        # η of (5.3); None: scaled to the plan (doc_agents.control defaults)
@@ -128,8 +132,14 @@ class ControlSpec:
     sgd_w_b: float
     attraction: str          # 'pointwise' = (5.1) as printed; 'functional' = gradient of ∫½(℘̂ − ℘*)²
     support_pull: float      # weight of the pull back toward ℘*'s support (0 = off, the paper)
-    feedforward: bool = False    # steer along the planner's u*(x, t) plus feedback (False = the paper)
-    feedback_gain: float = 0.25  # with feedforward: share of the speed given to the −∇U direction
+    feedforward: bool        # steer along the planner's u*(x, t) plus feedback (False = the paper)
+    feedback_gain: float     # with feedforward: share of the speed given to the −∇U direction
+
+
+@dataclass(frozen=True)
+class BaselineSpec:
+    grid_components: int = 16     # grid deployment: lattice components kept off the obstacles (seed 8.3)
+    random_components: int = 16   # random deployment: mixture components (seed 8.3)
 
 
 @dataclass(frozen=True)
@@ -167,6 +177,7 @@ class Scenario:
     sim: SimSpec
     policy: str
     seed: int
+    baselines: BaselineSpec = field(default_factory=BaselineSpec)
     source: str = ''
 
 
@@ -175,14 +186,21 @@ class Scenario:
 _MISSING = object()
 
 
-def _get(d: dict, key: str, path: str, default=_MISSING):
+def _get(d: dict, key: str, path: str, fallback=_MISSING):
+    """``d[key]``; if absent, ``fallback`` or else the schema's default (error if it has none)."""
     if not isinstance(d, dict):
-        raise ScenarioError(path, f'must be a mapping, got {type(d).__name__}')
-    if key not in d:
-        if default is _MISSING:
-            raise ScenarioError(f'{path}.{key}' if path else key, 'is required')
-        return default
-    return d[key]
+        raise ScenarioError(path or '(file)', f'must be a mapping, got {type(d).__name__}')
+    if key in d:
+        return d[key]
+    if fallback is not _MISSING:
+        return fallback
+    dotted = f'{path}.{key}' if path else key
+    value = default(re.sub(r'\[\d+\]', '[]', dotted))
+    if value is REQUIRED:
+        raise ScenarioError(dotted, 'is required')
+    if isinstance(value, Derived):
+        raise AssertionError(f'{dotted}: a derived default must be computed by the loader')
+    return value
 
 
 def _number(value, key: str) -> float:
@@ -307,10 +325,13 @@ def parse_scenario(data, source: str = '') -> Scenario:
     """Validate a scenario mapping (as loaded from YAML) and convert it to SI."""
     if not isinstance(data, dict):
         raise ScenarioError('(file)', f'must be a YAML mapping, got {type(data).__name__}')
+    unknown = first_unknown_key(data)
+    if unknown:
+        raise ScenarioError(*unknown)
     name = _get(data, 'name', '')
     if not isinstance(name, str) or not name.strip():
         raise ScenarioError('name', f'must be a non-empty string, got {name!r}')
-    u = data.get('units', {'length': 'm', 'time': 's'})
+    u = data.get('units') or {}
     length_name = _choice(_get(u, 'length', 'units'), 'units.length', tuple(LENGTH_UNITS))
     time_name = _choice(_get(u, 'time', 'units'), 'units.time', tuple(TIME_UNITS))
     L, T = LENGTH_UNITS[length_name], TIME_UNITS[time_name]
@@ -349,13 +370,13 @@ def parse_scenario(data, source: str = '') -> Scenario:
     ag = _get(data, 'agents', '')
     agents = AgentSpec(
         count=_positive_int(_get(ag, 'count', 'agents'), 'agents.count', MAX_AGENTS),
-        model=_choice(_get(ag, 'model', 'agents', 'unicycle'), 'agents.model', ('unicycle', 'single_integrator')),
+        model=_choice(_get(ag, 'model', 'agents'), 'agents.model', ('unicycle', 'single_integrator')),
         speed=_positive(_get(ag, 'speed', 'agents'), 'agents.speed') * L / T,
-        max_turn_rate=_positive(_get(ag, 'max_turn_rate', 'agents', 0.52), 'agents.max_turn_rate'),
-        noise_sigma=_non_negative(_get(ag, 'noise_sigma', 'agents', 0.0), 'agents.noise_sigma') * L / math.sqrt(T),
+        max_turn_rate=_positive(_get(ag, 'max_turn_rate', 'agents'), 'agents.max_turn_rate'),
+        noise_sigma=_non_negative(_get(ag, 'noise_sigma', 'agents'), 'agents.noise_sigma') * L / math.sqrt(T),
         comm_radius=_positive(_get(ag, 'comm_radius', 'agents'), 'agents.comm_radius') * L,
         kde_bandwidth=_positive(_get(ag, 'kde_bandwidth', 'agents'), 'agents.kde_bandwidth') * L,
-        lookahead=_non_negative(_get(ag, 'lookahead', 'agents', 0.0), 'agents.lookahead') * T,
+        lookahead=_non_negative(_get(ag, 'lookahead', 'agents'), 'agents.lookahead') * T,
         max_kernel_age=_positive(_get(ag, 'max_kernel_age', 'agents', horizon / T), 'agents.max_kernel_age') * T,
     )
 
@@ -363,48 +384,58 @@ def parse_scenario(data, source: str = '') -> Scenario:
     goal = _gmm(data['goal'], 'goal', L, workspace) if data.get('goal') is not None else None
 
     cur = data.get('currents') or {}
-    comps = _get(cur, 'components', 'currents', []) if cur else []
+    comps = _get(cur, 'components', 'currents') if cur else []
     if not isinstance(comps, list):
         raise ScenarioError('currents.components', 'must be a list')
     currents = tuple(_current(c, f'currents.components[{i}]', L, T) for i, c in enumerate(comps))
 
     objective = _objective(_get(data, 'objective', ''), L, T, workspace, goal)
     ctl = data.get('control') or {}
+    law = _choice(_get(ctl, 'law', 'control'), 'control.law', tuple(CONTROL_LAWS))
+    law_default = CONTROL_LAWS[law]
     control = ControlSpec(
-        w_a=_non_negative(_get(ctl, 'w_a', 'control', 1.0), 'control.w_a'),
-        w_r=_non_negative(_get(ctl, 'w_r', 'control', 1.0), 'control.w_r'),
+        law=law,
+        w_a=_non_negative(_get(ctl, 'w_a', 'control'), 'control.w_a'),
+        w_r=_non_negative(_get(ctl, 'w_r', 'control'), 'control.w_r'),
         eta=_optional_positive(ctl.get('eta'), 'control.eta'),
         rho0=None if ctl.get('rho0') is None else _positive(ctl['rho0'], 'control.rho0') * L,
-        sgd_w_a=_non_negative(_get(ctl, 'sgd_w_a', 'control', 1.0), 'control.sgd_w_a'),
-        sgd_w_b=_non_negative(_get(ctl, 'sgd_w_b', 'control', 2.5), 'control.sgd_w_b'),
-        attraction=_choice(_get(ctl, 'attraction', 'control', 'pointwise'), 'control.attraction',
+        sgd_w_a=_non_negative(_get(ctl, 'sgd_w_a', 'control'), 'control.sgd_w_a'),
+        sgd_w_b=_non_negative(_get(ctl, 'sgd_w_b', 'control'), 'control.sgd_w_b'),
+        attraction=_choice(_get(ctl, 'attraction', 'control', law_default['attraction']), 'control.attraction',
                            ('pointwise', 'functional')),
-        support_pull=_non_negative(_get(ctl, 'support_pull', 'control', 0.0), 'control.support_pull'),
-        feedforward=_boolean(_get(ctl, 'feedforward', 'control', False), 'control.feedforward'),
-        feedback_gain=_non_negative(_get(ctl, 'feedback_gain', 'control', 0.25), 'control.feedback_gain'),
+        support_pull=_non_negative(_get(ctl, 'support_pull', 'control', law_default['support_pull']), 'control.support_pull'),
+        feedforward=_boolean(_get(ctl, 'feedforward', 'control', law_default['feedforward']), 'control.feedforward'),
+        feedback_gain=_non_negative(_get(ctl, 'feedback_gain', 'control', law_default['feedback_gain']), 'control.feedback_gain'),
     )
     pl = data.get('planner') or {}
     planner = PlannerSpec(
-        method=_choice(_get(pl, 'method', 'planner', 'indirect'), 'planner.method', ('indirect', 'direct')),
-        components=_positive_int(_get(pl, 'components', 'planner', 6), 'planner.components', 64),
-        basis=_positive_int(_get(pl, 'basis', 'planner', 6), 'planner.basis', 64),
-        max_iter=_positive_int(_get(pl, 'max_iter', 'planner', 200), 'planner.max_iter'),
-        tol=_positive(_get(pl, 'tol', 'planner', 1e-6), 'planner.tol'),
+        method=_choice(_get(pl, 'method', 'planner'), 'planner.method', ('indirect', 'direct')),
+        components=_positive_int(_get(pl, 'components', 'planner'), 'planner.components', 64),
+        basis=_positive_int(_get(pl, 'basis', 'planner'), 'planner.basis', 64),
+        max_iter=_positive_int(_get(pl, 'max_iter', 'planner'), 'planner.max_iter'),
+        tol=_positive(_get(pl, 'tol', 'planner'), 'planner.tol'),
     )
+    _check_formation(objective, planner)
     sm = data.get('sim') or {}
     sim = SimSpec(
-        mode=_choice(_get(sm, 'mode', 'sim', 'lockstep'), 'sim.mode', ('lockstep', 'free')),
-        real_time_factor=_positive(_get(sm, 'real_time_factor', 'sim', 1.0), 'sim.real_time_factor'),
-        stale_timeout=_positive(_get(sm, 'stale_timeout', 'sim', 10.0), 'sim.stale_timeout'),
+        mode=_choice(_get(sm, 'mode', 'sim'), 'sim.mode', ('lockstep', 'free')),
+        real_time_factor=_positive(_get(sm, 'real_time_factor', 'sim'), 'sim.real_time_factor'),
+        stale_timeout=_positive(_get(sm, 'stale_timeout', 'sim'), 'sim.stale_timeout'),
     )
-    policy = _choice(data.get('policy', 'doc'), 'policy', POLICIES)
-    seed = data.get('seed', 0)
+    bl = data.get('baselines') or {}
+    baselines = BaselineSpec(
+        grid_components=_positive_int(_get(bl, 'grid_components', 'baselines'), 'baselines.grid_components', 1024),
+        random_components=_positive_int(_get(bl, 'random_components', 'baselines'), 'baselines.random_components',
+                                        1024),
+    )
+    policy = _choice(_get(data, 'policy', ''), 'policy', POLICIES)
+    seed = _get(data, 'seed', '')
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ScenarioError('seed', f'must be a non-negative integer, got {seed!r}')
     return Scenario(name=name, units=units, workspace=workspace, nx=nx, ny=ny, time=time,
                     obstacles=obstacles, agents=agents, initial=initial, goal=goal, currents=currents,
                     objective=objective, control=control, planner=planner, sim=sim, policy=policy,
-                    seed=seed, source=source)
+                    seed=seed, baselines=baselines, source=source)
 
 
 def _objective(ob, L, T, workspace, goal) -> ObjectiveSpec:
@@ -413,9 +444,7 @@ def _objective(ob, L, T, workspace, goal) -> ObjectiveSpec:
     known = ('kl', 'coverage', 'obstacle', 'energy', 'formation')
     if not isinstance(w_raw, dict):
         raise ScenarioError('objective.weights', 'must be a mapping')
-    for k in w_raw:
-        _choice(k, f'objective.weights.{k}', known)
-    weights = {k: _non_negative(w_raw.get(k, 0.0), f'objective.weights.{k}') for k in known}
+    weights = {k: _non_negative(w_raw.get(k, WEIGHT_DEFAULTS[kind][k]), f'objective.weights.{k}') for k in known}
     if kind == 'navigation' and goal is None:
         raise ScenarioError('goal', 'is required when objective.type is navigation')
     coverage = None
@@ -434,7 +463,7 @@ def _objective(ob, L, T, workspace, goal) -> ObjectiveSpec:
             heading_intervals=intervals,
             target_speed=_positive(_get(cv, 'target_speed', 'objective.coverage'),
                                    'objective.coverage.target_speed') * L / T,
-            targets_mc=_positive_int(_get(cv, 'targets_mc', 'objective.coverage', 1000),
+            targets_mc=_positive_int(_get(cv, 'targets_mc', 'objective.coverage'),
                                      'objective.coverage.targets_mc', 1_000_000),
         )
     formation = ob.get('formation')
@@ -444,9 +473,21 @@ def _objective(ob, L, T, workspace, goal) -> ObjectiveSpec:
     obst = ob.get('obstacle') or {}
     return ObjectiveSpec(
         type=kind, weights=weights, coverage=coverage, formation_edge=edge,
-        obstacle_eta=_positive(_get(obst, 'eta', 'objective.obstacle', 1.0), 'objective.obstacle.eta'),
-        obstacle_rho0=_positive(_get(obst, 'rho0', 'objective.obstacle', 1.0), 'objective.obstacle.rho0') * L,
+        obstacle_eta=_positive(_get(obst, 'eta', 'objective.obstacle'), 'objective.obstacle.eta'),
+        obstacle_rho0=_positive(_get(obst, 'rho0', 'objective.obstacle'), 'objective.obstacle.rho0') * L,
     )
+
+
+def _check_formation(objective: ObjectiveSpec, planner: PlannerSpec) -> None:
+    """(7.6) acts on the direct method's GMM means: a formation weight needs both."""
+    if objective.weights['formation'] <= 0:
+        return
+    if objective.formation_edge is None:
+        raise ScenarioError('objective.formation', 'is required when objective.weights.formation > 0')
+    if planner.method != 'direct':
+        raise ScenarioError('planner.method', f'{planner.method} cannot optimise the formation term (7.6), which acts '
+                                              'on the direct method\'s GMM means: use direct, or '
+                                              'objective.weights.formation: 0')
 
 
 def load_scenario(path) -> Scenario:
