@@ -39,6 +39,22 @@ def isolated_ros_env(domain_id: int, scratch: Path, base: dict | None = None, ow
     return env
 
 
+def robots_per_process(value: str, count: int, cores: int | None = None) -> int:
+    """Robot nodes per agent process for ``--agents-per-process``: an integer ≥ 1, or ``auto`` = the
+    swarm spread evenly over one process per core (a process steps its robots in one vectorised
+    call, so more robots per process cost less per robot; README "Agent processes")."""
+    if value == 'auto':
+        cores = cores or os.cpu_count() or 1
+        return max(1, -(-count // cores))
+    try:
+        k = int(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"--agents-per-process must be 'auto' or an integer >= 1, got {value!r}") from None
+    if k < 1:
+        raise ValueError(f"--agents-per-process must be 'auto' or an integer >= 1, got {value!r}")
+    return k
+
+
 def resolve_executable(package: str, executable: str) -> Path:
     """What `ros2 run` does: <prefix of package in the ament index>/lib/<package>/<executable>."""
     from ament_index_python.packages import PackageNotFoundError, get_package_prefix

@@ -1,0 +1,18 @@
+"""--agents-per-process: 'auto' spreads the swarm over one process per core; integers are taken as given."""
+import pytest
+
+from doc_planner.procs import robots_per_process
+
+
+@pytest.mark.parametrize('count, cores, expected', [(24, 2, 12), (25, 2, 13), (1, 2, 1), (1000, 2, 500), (5, 8, 1)])
+def test_auto_packs_one_process_per_core(count, cores, expected):
+    k = robots_per_process('auto', count, cores)
+    assert k == expected
+    assert -(-count // k) <= cores                      # never more processes than cores
+
+
+def test_explicit_counts_and_bad_values():
+    assert robots_per_process('1', 24, 2) == 1 and robots_per_process('7', 24, 2) == 7
+    for bad in ('0', '-3', 'many', '2.5'):
+        with pytest.raises(ValueError, match="'auto' or an integer >= 1"):
+            robots_per_process(bad, 24, 2)
