@@ -11,9 +11,14 @@ expected_agents : int   lockstep: wait until this many agents reported before th
 start_timeout : float   wall s to wait for them at most (the launcher passes its --start-timeout)
 wait_for_monitor : bool lockstep: also wait for the monitor's /doc/score of each tick (no timeout),
                         so a slow scorer never misses a tick (the launcher sets it)
+roster_size : int       robots 0..roster_size-1 may join (0: the scenario's agents.count; without a
+                        scenario, anyone)
 
-Agents are discovered from the graph (topics matching /robot_<i>/state); nothing assumes a fixed
-set. Until the run starts, t = 0 is re-published so late agents learn the time and report.
+Agents are discovered from the graph (topics /robot_<i>/state of the closed roster,
+:class:`doc_msgs_py.roster.Roster`); nothing assumes that every robot of the roster is alive. A
+state topic outside the roster is ignored and counted (``foreign_state_topics``), with a warning.
+A second publisher on /clock is warned about by node name: only this node may move the run's time.
+Until the run starts, t = 0 is re-published so late agents learn the time and report.
 """
 from __future__ import annotations
 
@@ -24,6 +29,7 @@ from rclpy.node import Node
 
 from doc_agents.lockstep import LockstepBarrier
 from doc_msgs_py import topics
+from doc_msgs_py.roster import Roster
 from doc_msgs_py.timeouts import START_TIMEOUT_S
 from doc_msgs_py.runtime import spin_nodes
 from doc_msgs_py.codecs import DecodeError, decode_agent_state, decode_report, encode_clock
@@ -46,6 +52,7 @@ class SimClockNode(Node):
         self.declare_parameter('expected_agents', 0, d('agents to wait for before the first tick'))
         self.declare_parameter('start_timeout', START_TIMEOUT_S, d('wall s to wait for expected_agents at most'))
         self.declare_parameter('wait_for_monitor', False, d("lockstep: wait for the monitor's score of each tick"))
+        self.declare_parameter('roster_size', 0, d("robots 0..roster_size-1 may join (0: scenario's agents.count)"))
         tick, horizon, mode, rtf, stale = self._settings()
         self._mode = mode
         monitor = self.get_parameter('wait_for_monitor').value and mode == 'lockstep'
@@ -57,6 +64,8 @@ class SimClockNode(Node):
             self.create_subscription(topics.SCORE.msg_type, topics.SCORE.name, self._on_score, topics.SCORE.qos)
         self._pub = self.create_publisher(topics.CLOCK.msg_type, topics.CLOCK.name, topics.CLOCK.qos)
         self._subscribed = set()
+        self.foreign_state_topics = 0
+        self._clock_rivals = set()
         self.malformed = 0
         self._started_wall = time.monotonic()
         self._running = False
@@ -87,14 +96,31 @@ class SimClockNode(Node):
         mode = pick(p('mode'), lambda: scenario.sim.mode)
         rtf = pick(p('real_time_factor'), lambda: scenario.sim.real_time_factor)
         stale = pick(p('stale_timeout'), lambda: scenario.sim.stale_timeout)
+        size = p('roster_size') or (scenario.agents.count if scenario is not None else 0)
+        self._roster = Roster(size) if size > 0 else None
         if mode not in ('lockstep', 'free'):
             raise ValueError(f"mode must be 'lockstep' or 'free', got {mode!r}")
         return float(tick), float(horizon), mode, float(rtf), float(stale)
 
     def _discover(self) -> None:
         for name in topics.AGENT_STATE.new_topics(self, self._subscribed):
+            if self._roster is not None and not self._roster.admits(name):
+                self.foreign_state_topics += 1
+                self.get_logger().warn(f'{name}: not a robot of this run (roster 0..{self._roster.count - 1}); '
+                                       f'ignored ({self.foreign_state_topics} foreign state topics so far)')
+                continue
             self.create_subscription(topics.AGENT_STATE.msg_type, name,
                                      lambda msg, key=name: self._on_state(key, msg), topics.AGENT_STATE.qos)
+        self._warn_clock_rivals()
+
+    def _warn_clock_rivals(self) -> None:
+        """Name every other node that publishes /clock (a stray bag play or simulator), once each."""
+        rivals = {f'{i.node_namespace.rstrip("/")}/{i.node_name}'
+                  for i in self.get_publishers_info_by_topic(topics.CLOCK.name)} - {self.get_fully_qualified_name()}
+        for rival in sorted(rivals - self._clock_rivals):
+            self.get_logger().warn(f'{topics.CLOCK.name} has another publisher, {rival}: only the sim_clock '
+                                   'may move this run\'s time')
+        self._clock_rivals |= rivals
 
     def _on_state(self, key: str, msg) -> None:
         try:
