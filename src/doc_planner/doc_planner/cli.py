@@ -1,6 +1,6 @@
 """`doc-swarm` — the DOC swarm command line (also `ros2 run doc_planner doc-swarm`).
 
-Subcommands: validate, plan, run, score, compare, topics. Any subcommand given an invalid scenario
+Subcommands: validate, generate, plan, run, score, compare, topics. Any subcommand given an invalid scenario
 prints one line naming the key and exits 2 before anything starts.
 """
 from __future__ import annotations
@@ -21,12 +21,38 @@ def _cmd_validate(args) -> int:
     return 0
 
 
+def _seed(text: str) -> int:
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f'must be a non-negative integer, got {text}')
+    return value
+
+
+def _cmd_generate(args) -> int:
+    from pathlib import Path
+    from doc_msgs_py.scenario import parse_scenario
+    from doc_planner.generate import generate_scenario, scenario_yaml
+    mapping = generate_scenario(args.kind, args.seed)
+    s = parse_scenario(mapping)           # never write a file the loader would refuse
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(scenario_yaml(mapping, args.kind, args.seed))
+    print(f'{out}: {s.name} ({s.agents.count} {s.agents.model} agents, {s.nx}x{s.ny} grid, '
+          f'{len(s.obstacles)} obstacles, horizon {s.time.horizon / s.units.time:g} {s.units.time_name})')
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog='doc-swarm', description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest='command', required=True)
     p = sub.add_parser('validate', help='check a scenario file and exit (0 valid, 2 invalid)')
     p.add_argument('scenario')
     p.set_defaults(func=_cmd_validate)
+    p = sub.add_parser('generate', help='write a random valid scenario (doc_planner.generate distribution)')
+    p.add_argument('--kind', choices=('navigation', 'coverage'), required=True)
+    p.add_argument('--seed', type=_seed, required=True, help='non-negative; the same seed gives the same file')
+    p.add_argument('--out', required=True, help='scenario file to write')
+    p.set_defaults(func=_cmd_generate)
     from doc_planner import compare_cli, inspect_topics, plan_cli, run_cli, score_cli
     compare_cli.add_parser(sub)
     plan_cli.add_parser(sub)
