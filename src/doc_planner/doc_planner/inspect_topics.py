@@ -15,7 +15,9 @@ from rclpy.qos import QoSProfile
 
 from doc_msgs_py import codecs, topics
 
-GRAPH_SETTLE_S = 1.0
+GRAPH_QUIET_S = 1.5    # s without a change in the topic set
+ALONE_S = 4.0          # s to wait for any other node before listing only our own topics
+MAX_WAIT_S = 15.0
 
 
 def _spec_for(name: str):
@@ -48,11 +50,27 @@ def summarize(spec, msg) -> dict:
     return {'message': str(msg)}
 
 
-def _settled_graph(node, seconds: float):
-    deadline = time.monotonic() + seconds
-    while time.monotonic() < deadline:
+def graph_settled(elapsed: float, quiet_for: float, others_seen: bool, quiet: float = GRAPH_QUIET_S,
+                  alone: float = ALONE_S) -> bool:
+    """Has discovery settled? The topic set has not changed for ``quiet`` s, and either another
+    node is known or ``alone`` s have passed (on a loaded machine the first remote participants can
+    take seconds to appear: a fixed 1 s window once listed only this node's own topics)."""
+    return quiet_for >= quiet and (others_seen or elapsed >= alone)
+
+
+def _settled_graph(node, max_wait: float):
+    """The graph's topics once discovery settles (:func:`graph_settled`), or after ``max_wait`` s."""
+    start = changed = time.monotonic()
+    seen = None
+    while True:
         rclpy.spin_once(node, timeout_sec=0.05)
-    return node.get_topic_names_and_types()
+        now = time.monotonic()
+        current = frozenset(name for name, _ in node.get_topic_names_and_types())
+        if current != seen:
+            seen, changed = current, now
+        others = any(name != node.get_name() for name in node.get_node_names())
+        if graph_settled(now - start, now - changed, others) or now - start >= max_wait:
+            return node.get_topic_names_and_types()
 
 
 def cmd_list(node, args) -> int:
@@ -112,7 +130,8 @@ def add_parser(sub) -> None:
     tsub = p.add_subparsers(dest='topics_cmd', required=True)
     pl = tsub.add_parser('list', help='topics on the graph')
     pl.add_argument('-v', '--verbose', action='store_true', help='with types and descriptions')
-    pl.add_argument('--wait', type=float, default=GRAPH_SETTLE_S, help='discovery time, s')
+    pl.add_argument('--wait', type=float, default=MAX_WAIT_S,
+                    help='at most this long for discovery to settle, s (it returns as soon as it has)')
     pe = tsub.add_parser('echo', help='print decoded messages of a topic')
     pe.add_argument('topic')
     pe.add_argument('--once', action='store_true')
