@@ -96,3 +96,40 @@ def test_plan_static_goal_writes_a_loadable_goal_density(tmp_path):
     assert density.sum() * cell == pytest.approx(1.0, abs=1e-9)           # a density in 1/m²
     navigation = _cli('plan', 'quickstart', '--static-goal', '--out', str(tmp_path / 'nav'))
     assert navigation.returncode == 2 and 'coverage' in navigation.stderr
+
+
+def test_direct_plan_is_the_fv_propagation_of_its_velocity_and_says_it_stopped_early(tmp_path):
+    """plan.npz of a direct plan: every frame is what (6.4) makes of ℘0 under the published velocity,
+    propagated here in SI with fv.py's public step; plan.json says it stopped at max_iter = 2."""
+    from doc_msgs_py.scenario import load_scenario
+    from doc_planner import fv
+    from doc_planner.currents import current_velocity
+    from doc_planner.grid import Grid
+    scenario_file = write_scenario(tmp_path, 'ch7_currents', **{
+        'grid.nx': 14, 'grid.ny': 11, 'time.horizon': 4.0, 'planner.max_iter': 2, 'planner.components': 2})
+    result = _cli('plan', str(scenario_file), '--method', 'direct', '--out', str(tmp_path / 'out'))
+    assert result.returncode == 0, result.stderr
+    assert 'WARNING: stopped at the iteration limit (2)' in result.stdout
+    summary = json.loads((tmp_path / 'out' / 'plan.json').read_text())
+    assert summary['stopped_at_iteration_limit'] is True and summary['feasible'] is True
+    assert len(summary['fv_mismatch']) == 4 and summary['fv_mismatch_max'] == max(summary['fv_mismatch']) > 0
+    assert summary['fv_residual_max'] <= 1e-9 and 'J_gmm' in summary
+    with np.load(tmp_path / 'out' / 'plan.npz') as plan:
+        t, x, y, density, velocity, mask = (plan[k] for k in ('t', 'x', 'y', 'density', 'velocity', 'obstacle_mask'))
+    scenario = load_scenario(scenario_file)
+    dx, dy = x[1] - x[0], y[1] - y[0]
+    grid = Grid(x[0] - dx / 2, x[-1] + dx / 2, y[0] - dy / 2, y[-1] + dy / 2, x.size, y.size)
+    xx, yy = np.meshgrid(x, y)
+    currents = current_velocity(np.column_stack([xx.ravel(), yy.ravel()]), scenario.currents).T.reshape(2, *mask.shape)
+    diffusion = 0.5 * scenario.agents.noise_sigma ** 2                                  # m²/s
+    top = scenario.agents.speed + np.abs(currents).reshape(2, -1).max(axis=1)          # m/s per axis
+    layout = fv.FaceLayout.from_grid(grid, blocked=mask)
+    rate = fv.outflow_rate_bound(dx, dy, top[0], top[1], diffusion)
+    q = density[0].ravel()
+    for k in range(t.size - 1):
+        n = fv.substep_count(rate, t[k + 1] - t[k])
+        step = fv.step_matrix(fv.transport_operator(layout, velocity[k] + currents, diffusion), (t[k + 1] - t[k]) / n)
+        q = fv.advance(q, step, n)
+        assert np.abs(q - density[k + 1].ravel()).sum() * dx * dy <= 1e-9, k
+        assert density[k + 1].sum() * dx * dy == pytest.approx(1.0, abs=1e-12)
+    assert np.hypot(velocity[:, 0], velocity[:, 1]).max() <= scenario.agents.speed * (1 + 1e-9)

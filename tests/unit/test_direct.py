@@ -1,4 +1,5 @@
 """Direct DOC (6.1)-(6.8): continuity-flow control, analytic gradients, and small solves with checkable outcomes."""
+import dataclasses
 import time
 
 import numpy as np
@@ -69,10 +70,11 @@ def _small_problem():
                       currents=0.1 * rng.normal(size=(2,) + grid.shape)), rng
 
 
-def test_objective_gradient_and_constraint_jacobian_match_finite_differences():
+@pytest.mark.parametrize('fv_penalty', [0.0, 50.0])
+def test_objective_gradient_and_constraint_jacobian_match_finite_differences(fv_penalty):
     problem, rng = _small_problem()
     floor = (0.5 * problem.grid.dx) ** 2
-    objective = DirectObjective(problem, 2, floor, FormationTerm(2.0, 0.3), speed_blocks=2)
+    objective = DirectObjective(problem, 2, floor, FormationTerm(2.0, 0.3), speed_blocks=2, fv_penalty=fv_penalty)
     x = initial_guess(problem, 2, floor).ravel() / objective.scale + 0.05 * rng.normal(size=objective.scale.size)
     _, grad = objective.objective(x)
     jac = objective.constraints_jacobian(x)
@@ -115,7 +117,7 @@ def test_navigation_around_an_obstacle():
     assert res.J < 0.7 * res.extra['J_initial']
     speed = np.sqrt((res.velocity ** 2).sum(1))
     assert speed.max() <= 1.01 * problem.max_speed
-    assert res.extra['feasible'] and res.extra['max_speed_raw'] <= 1.01 * problem.max_speed
+    assert res.extra['optimizer_feasible'] and res.extra['max_speed_raw'] <= 1.01 * problem.max_speed
     kl = lambda p: float(kl_divergence(p, goal, grid.cell_area, terms[0].floor))  # noqa: E731
     assert kl(res.density[-1]) <= 0.2 * kl(res.density[0])
     np.testing.assert_allclose(grid.integrate(res.density), 1.0, atol=1e-12)
@@ -153,3 +155,71 @@ def test_coverage_plan_improves_track_coverage_over_the_initial_deployment():
     assert planned > static + 0.2
     assert res.J < res.extra['J_initial'] and res.terms['coverage'] < 0
     assert np.sqrt((res.velocity ** 2).sum(1)).max() <= 1.01 * 0.5
+
+
+def _fv_frames(problem, velocity):
+    """Independent forward run of the scheme (6.4) with fv.py's public step: ℘0 and the plan's control,
+    substeps from the a-priori bound V + max|ν| per axis (the count the indirect method uses)."""
+    layout = fv.FaceLayout.from_grid(problem.grid)
+    cur = np.abs(problem.currents).reshape(2, -1).max(axis=1)
+    rate = fv.outflow_rate_bound(problem.grid.dx, problem.grid.dy, problem.max_speed + cur[0],
+                                 problem.max_speed + cur[1], problem.diffusion)
+    frames = [problem.initial_density.ravel()]
+    for k in range(problem.n_intervals):
+        dt = problem.times[k + 1] - problem.times[k]
+        n = fv.substep_count(rate, dt)
+        step = fv.step_matrix(fv.transport_operator(layout, velocity[k] + problem.currents, problem.diffusion), dt / n)
+        frames.append(fv.advance(frames[-1], step, n))
+    return np.array(frames).reshape(problem.times.shape + problem.grid.shape)
+
+
+@pytest.fixture(scope='module')
+def small_solve():
+    problem, _ = _small_problem()
+    return problem, solve_direct(problem, components=2, max_iter=15)
+
+
+def test_published_frames_are_the_fv_propagation_of_the_published_control(small_solve):
+    problem, res = small_solve
+    cell = problem.grid.cell_area
+    frames = _fv_frames(problem, res.velocity)
+    assert np.abs(frames - res.density).sum((1, 2)).max() * cell <= 1e-9
+    np.testing.assert_allclose(res.density.sum((1, 2)) * cell, 1.0, atol=1e-12)
+    assert np.sqrt((res.velocity ** 2).sum(1)).max() <= problem.max_speed * (1 + 1e-12)
+    # J is the published frames' own, by the right-end rule (problem.py), recomputed term by term here.
+    dts = np.diff(problem.times)
+    J = sum(dts[k - 1] * t.weight * t.value_and_grad(k, res.density[k], res.velocity[k - 1])[0]
+            for k in range(1, problem.n_intervals + 1) for t in problem.terms)
+    assert res.J == pytest.approx(J, rel=1e-12)
+    # fv_mismatch: L1 between the optimiser's GMM frames and the published ones, frames 1..K.
+    gmm = res.extra['density_gmm']
+    np.testing.assert_allclose(res.extra['fv_mismatch'], np.abs(gmm - res.density)[1:].sum((1, 2)) * cell, rtol=1e-12)
+    assert res.extra['J_gmm'] == pytest.approx(sum(res.extra['terms_gmm'].values()))
+
+
+def test_plan_diagnostics_flag_a_gmm_plan_as_infeasible_and_the_iteration_limit(small_solve):
+    from doc_planner.plan_io import FEASIBILITY_L1, plan_diagnostics
+    problem, res = small_solve
+    cell = problem.grid.cell_area
+    published = plan_diagnostics(problem, res, max_iter=15)
+    assert published['feasible'] and published['fv_residual_max'] <= 1e-9
+    assert published['stopped_at_iteration_limit'] and any('iteration limit' in w for w in published['warnings'])
+    assert not plan_diagnostics(problem, res, max_iter=16)['stopped_at_iteration_limit']
+    # The optimiser's own GMM frames with the published control: what the planner published before.
+    gmm = dataclasses.replace(res, density=res.extra['density_gmm'])
+    frames = _fv_frames(problem, res.velocity)
+    first = np.abs(frames[1] - gmm.density[1]).sum() * cell       # interval 0 starts from ℘0 in both
+    assert first > FEASIBILITY_L1
+    diag = plan_diagnostics(problem, gmm, max_iter=15)
+    assert not diag['feasible'] and diag['fv_residual'][0] == pytest.approx(first, rel=1e-9)
+    assert any(w.startswith('infeasible') for w in diag['warnings'])
+
+
+def test_one_iteration_reports_the_iteration_limit():
+    from doc_planner.plan_io import plan_diagnostics
+    problem, _ = _small_problem()
+    res = solve_direct(problem, components=2, max_iter=1)
+    diag = plan_diagnostics(problem, res, max_iter=1)
+    assert res.nit == 1 and not res.success and diag['stopped_at_iteration_limit']
+    assert diag['feasible'] and diag['fv_residual_max'] <= 1e-9      # published: the propagation, even so
+    assert len(diag['fv_mismatch']) == problem.n_intervals and diag['fv_mismatch_max'] > 0.0

@@ -25,8 +25,12 @@ Reading of (6.5) used here (DESIGN §3):
   of the max; s_c = 1 − exp(−m_c/m₀), cell mass m_c = ℘̄_c A, m₀ = 2e-6, restricts the bound to
   cells that hold agents. SLSQP iterates can be infeasible (e.g. at the iteration limit): the best
   iterate with every c ≥ −0.01 (|u| ≤ 1.01 v_max in cells with mass ≥ 5e-5) is returned, with
-  success=False if that is not the last one. The DELIVERED velocity is then saturated at v_max in
-  every cell (``extra['saturated_mass']`` reports how much mass that touches).
+  success=False if that is not the last one.
+* Published plan (:func:`track_frames`): the GMM frames satisfy (6.4) only approximately (the
+  continuity flow uses ℘̄ on faces, (6.4) first-order upwind with its numerical diffusion: 0.15–0.36
+  L1 per interval on ch7_currents), so what is returned is the FV propagation from ℘0 of the
+  control steering toward each GMM frame from the density reached, saturated at v_max. Its frames
+  are exactly what its control produces; J is evaluated on them, the GMM frames' J is ``J_gmm``.
 * Cost: J = Σ_k Δt_k L(℘_k, u_{k−1}) (problem.total_cost) + Σ_k Δt_k w_S S(μ_k) for a
   :class:`FormationTerm` (7.6). Gradients are analytic: the GMM Jacobian, the renormalisation and
   the adjoint of the Laplacian solve (tests compare them with finite differences).
@@ -48,7 +52,7 @@ from scipy.sparse.linalg import splu
 from . import fv
 from .gmm import GMM, PARAMS_PER_COMPONENT, as_gmm, fit_gmm, gmm_density_jacobian, pack_gmm, unpack_gmm
 from .obstacles import obstacle_distance
-from .problem import DOCProblem, PlanResult, lagrangian, total_cost
+from .problem import DOCProblem, PlanResult, fv_residual, lagrangian, total_cost
 
 SPEED_LSE_TAU = 0.005
 SPEED_MASS_SCALE = 2e-6
@@ -202,8 +206,10 @@ class DirectObjective:
     """x ↦ J, ∇J, speed constraints and their Jacobian for the direct method (cached per x)."""
 
     def __init__(self, problem: DOCProblem, components: int, cov_floor: float, formation: FormationTerm | None,
-                 speed_blocks: int = 4):
+                 speed_blocks: int = 4, fv_penalty: float = 0.0):
         self.problem = problem
+        self.fv_penalty = fv_penalty
+        self.substeps = problem.fv_substeps()
         grid = problem.grid
         self.z, self.cov_floor, self.formation = components, cov_floor, formation
         self.centres = grid.centres()
@@ -260,6 +266,9 @@ class DirectObjective:
                 for name, value in per_term.items():
                     terms[name] = terms.get(name, 0.0) + self.dts[k - 1] * value
         J = float(np.dot(self.dts, lag[1:]))
+        if self.fv_penalty:
+            terms['fv_consistency'] = self._fv_penalty(density, u, g_p, g_u)
+            J += terms['fv_consistency']
         g_means, f_values = None, None
         if self.formation is not None:
             values, grads = zip(*(self.formation.value_and_grad(m) for m in unpack_gmm(zeta, self.cov_floor).means))
@@ -275,6 +284,24 @@ class DirectObjective:
                            g_p=g_p, g_u=g_u, g_means=g_means, f_values=f_values, speed=speed,
                            cons=np.concatenate([s[0] for s in speed]))
         return self._cache
+
+    def _fv_penalty(self, density, u, g_p, g_u) -> float:
+        """w Σ_k ∫ r_k² dx, r_k = FV(℘_k, u_k) − ℘_{k+1} under (6.4) (raw flows u_k); adds its gradient
+        to g_p, g_u in place (discrete adjoint of the scheme, as the indirect method's)."""
+        prob, layout, total = self.problem, self.problem.fv_layout, 0.0
+        area = prob.grid.cell_area
+        for k in range(self.K):
+            drift = prob.drift(u[k])
+            h = self.dts[k] / self.substeps[k]
+            step = fv.step_matrix(fv.transport_operator(layout, drift, prob.diffusion), h)
+            states = fv.advance(density[k].ravel(), step, self.substeps[k], keep_states=True)
+            r = states[-1] - density[k + 1].ravel()
+            total += self.fv_penalty * area * float(r @ r)
+            mus = fv.advance_adjoint(2.0 * self.fv_penalty * area * r, step, self.substeps[k])
+            g_p[k] += mus[0].reshape(prob.grid.shape)
+            g_p[k + 1] -= (2.0 * self.fv_penalty * area * r).reshape(prob.grid.shape)
+            g_u[k] += fv.transport_vjp(layout, drift, states[:-1], mus[1:], h)
+        return total
 
     def objective(self, x):
         """(J, ∂J/∂x)."""
@@ -425,7 +452,7 @@ def plan_mixtures(result: PlanResult) -> GMM:
 
 def solve_direct(problem: DOCProblem, components: int = 6, max_iter: int = 200, tol: float = 1e-6, callback=None,
                  initial_gmm=None, formation=None, guess=None, formation_weight: float = 1.0,
-                 speed_blocks: int = 4) -> PlanResult:
+                 speed_blocks: int = 4, fv_penalty: float = 0.0) -> PlanResult:
     """Solve the DOC problem by the direct method (module docstring) with scipy SLSQP.
 
     ``components`` z (ignored when ``initial_gmm`` is given: its component count is used);
@@ -435,10 +462,16 @@ def solve_direct(problem: DOCProblem, components: int = 6, max_iter: int = 200, 
     ``guess`` see :func:`initial_guess`. ``result.x`` holds ζ of frames 1..K (see
     :func:`plan_mixtures`); ``result.extra``: J_initial, cov_floor, components, frames, nfev,
     max_speed_raw (largest unsaturated |u| over cells with mass ≥ 5e-5), saturated_mass (mean over
-    intervals of the mass in cells whose raw |u| exceeded v_max), feasible (the delivered iterate
-    meets the speed bound), J_trace (J after each iteration),
-    fv_mismatch (L1 per interval between the FV scheme of fv.py driven by the delivered control
-    and the delivered next frame).
+    intervals of the mass in cells whose raw |u| exceeded v_max), optimizer_feasible (the returned
+    iterate meets the speed constraints), J_trace (the optimiser's J after each iteration).
+
+    The plan returned (density, velocity, J, terms, lagrangian) is :func:`track_frames` of the
+    returned iterate's GMM frames: frames exactly the FV propagation (6.4) of the returned control,
+    J re-evaluated on them with the same quadrature (problem.total_cost). ``extra`` keeps the
+    optimiser's side: density_gmm (its frames), J_gmm / terms_gmm / J_gmm_initial (J on them and
+    their saturated flows), fv_mismatch (Σ|℘_k − ℘^gmm_k|·A per interval k = 1..K, unit mass) and
+    fv_mismatch_gmm (the GMM frames' own one-interval residual under (6.4), :func:`fv_residual`).
+    J_initial is the published-plan J of the initial guess.
     """
     start = time.perf_counter()
     grid = problem.grid
@@ -447,11 +480,11 @@ def solve_direct(problem: DOCProblem, components: int = 6, max_iter: int = 200, 
     if formation is not None and not isinstance(formation, FormationTerm):
         formation = FormationTerm(float(formation), formation_weight)
     cov_floor = (0.5 * max(grid.dx, grid.dy)) ** 2
-    objective = DirectObjective(problem, components, cov_floor, formation, speed_blocks)
+    objective = DirectObjective(problem, components, cov_floor, formation, speed_blocks, fv_penalty)
     zeta0 = initial_guess(problem, components, cov_floor, initial_gmm, guess)
     bounds = objective.bounds()
     x0 = np.clip(zeta0.ravel() / objective.scale, bounds.lb, bounds.ub)
-    J0 = _delivered_cost(problem, objective, x0)
+    J0 = _published(problem, objective, x0)
     # SLSQP's first step is the steepest-descent step on the scaled J (identity Hessian): make it
     # FIRST_STEP long in the scaled variables so it stays where the linearisation holds.
     j_scale = max(float(np.abs(objective.objective(x0)[1]).max()) / FIRST_STEP, 1e-12)
@@ -483,8 +516,8 @@ def solve_direct(problem: DOCProblem, components: int = 6, max_iter: int = 200, 
     # iterate that satisfies it (|u| ≤ 1.01 v_max in cells with mass), if any.
     keep_if_best(opt.x)
     x_best, message, success = opt.x, str(opt.message), bool(opt.success)
-    feasible = best['x'] is not None
-    if feasible and not np.array_equal(best['x'], opt.x):
+    optimizer_feasible = best['x'] is not None
+    if optimizer_feasible and not np.array_equal(best['x'], opt.x):
         x_best = best['x']
         message += '; returned the best iterate satisfying the speed bound'
         success = False
@@ -492,13 +525,9 @@ def solve_direct(problem: DOCProblem, components: int = 6, max_iter: int = 200, 
         message += '; no iterate satisfied the speed bound (delivered velocity saturated)'
         success = False
     opt.x = x_best
-    density, velocity, raw = objective.plan(opt.x)
-    J, terms, lag = total_cost(problem, density, velocity)
-    if formation is not None:
-        final = objective.forward(opt.x)
-        terms[formation.name] = final['terms'][formation.name]
-        J += terms[formation.name]
-        lag[1:] += final['f_values']
+    gmm_density, gmm_velocity, raw = objective.plan(opt.x)
+    gmm_J = _gmm_cost(problem, objective, opt.x)
+    plan = _published(problem, objective, opt.x)
     _, grad = objective.objective(opt.x)
     cons = objective.constraints(opt.x)
     active = cons < 1e-6
@@ -507,34 +536,70 @@ def solve_direct(problem: DOCProblem, components: int = 6, max_iter: int = 200, 
         jac = objective.constraints_jacobian(opt.x)[active]
         mult, _ = nnls(jac.T, grad)
         residual = grad - jac.T @ mult
-    pbar = 0.5 * (density[:-1] + density[1:])
+    pbar = 0.5 * (gmm_density[:-1] + gmm_density[1:])
     heavy = pbar * grid.cell_area >= HEAVY_CELL_MASS
     raw_speed = np.sqrt((raw ** 2).sum(1))
     saturated = raw_speed > problem.max_speed
     return PlanResult(
-        method='direct', times=problem.times.copy(), density=density, velocity=velocity, J=float(J), terms=terms,
-        lagrangian=lag, nit=int(opt.nit), grad_norm=float(np.abs(residual).max()), success=success,
-        message=message, runtime_s=time.perf_counter() - start, x=objective.zeta(opt.x).ravel(),
-        extra=dict(J_initial=J0, cov_floor=cov_floor, components=components, frames=problem.n_intervals,
-                   nfev=objective.n_evaluations, feasible=feasible, J_trace=trace,
+        method='direct', times=problem.times.copy(), density=plan['density'], velocity=plan['velocity'],
+        J=plan['J'], terms=plan['terms'], lagrangian=plan['lagrangian'], nit=int(opt.nit),
+        grad_norm=float(np.abs(residual).max()), success=success, message=message,
+        runtime_s=time.perf_counter() - start, x=objective.zeta(opt.x).ravel(),
+        extra=dict(J_initial=J0['J'], J_gmm=gmm_J[0], terms_gmm=gmm_J[1],
+                   J_gmm_initial=_gmm_cost(problem, objective, x0)[0], density_gmm=gmm_density,
+                   cov_floor=cov_floor, components=components, frames=problem.n_intervals,
+                   nfev=objective.n_evaluations, optimizer_feasible=optimizer_feasible, J_trace=trace,
                    max_speed_raw=float(raw_speed[heavy].max()) if heavy.any() else 0.0,
                    saturated_mass=float((pbar * saturated).sum() * grid.cell_area / problem.n_intervals),
-                   fv_mismatch=_fv_mismatch(problem, density, velocity).tolist()))
+                   fv_mismatch=plan['fv_mismatch'].tolist(),
+                   fv_mismatch_gmm=fv_residual(problem, gmm_density, gmm_velocity).tolist()))
 
 
-def _delivered_cost(problem, objective, x) -> float:
+def _gmm_cost(problem, objective, x) -> tuple:
+    """(J, terms) on the optimiser's own GMM frames and their saturated flows (the J_gmm diagnostic)."""
     density, velocity, _ = objective.plan(x)
-    J = total_cost(problem, density, velocity)[0]
+    J, terms, _ = total_cost(problem, density, velocity)
     if objective.formation is not None:
-        J += objective.forward(x)['terms'][objective.formation.name]
-    return float(J)
+        terms[objective.formation.name] = objective.forward(x)['terms'][objective.formation.name]
+        J += terms[objective.formation.name]
+    return float(J), terms
 
 
-def _fv_mismatch(problem, density, velocity) -> np.ndarray:
-    """Σ|FV(℘_k, u_k) − ℘_{k+1}|·A per interval: how well the FV scheme (3.4) reproduces the plan."""
-    out = np.empty(problem.n_intervals)
+def track_frames(problem: DOCProblem, flow: ContinuityFlow, frames: np.ndarray) -> tuple:
+    """The published plan: the FV propagation (6.4) from ℘0 of the control that steers toward each frame.
+
+    Per interval k: u_k = the continuity flow (6.5) from the density the scheme has reached, ℘^fv_k,
+    to the optimiser's frame ℘_{k+1}, saturated at v_max; ℘^fv_{k+1} = FV(℘^fv_k, u_k) with the
+    control-independent substeps of :meth:`DOCProblem.fv_substeps` (the indirect method's). The
+    frames are thus exactly what their control produces. Recovering u from ℘^fv_k rather than from
+    ℘_k keeps the first-order upwind smearing of (6.4) from accumulating: from ℘0 under the flows of
+    the frames themselves, ch7_currents ended 15 bits from g instead of 0.9 (README).
+
+    Returns (density (K+1, ny, nx), control (K, 2, ny, nx), fv_mismatch (K,) = Σ|℘^fv_{k+1} − ℘_{k+1}|·A).
+    """
+    substeps = problem.fv_substeps()
+    dts = np.diff(problem.times)
+    density = np.empty_like(frames)
+    density[0] = problem.initial_density
+    control = np.empty((problem.n_intervals, 2) + problem.grid.shape)
     for k in range(problem.n_intervals):
-        nxt = fv.propagate(problem.grid, density[k], problem.drift(velocity[k:k + 1]), problem.times[k:k + 2],
-                           problem.diffusion)[-1]
-        out[k] = np.abs(nxt - density[k + 1]).sum() * problem.grid.cell_area
-    return out
+        control[k] = saturate_speed(flow.solve(density[k], frames[k + 1], dts[k])['u'], problem.max_speed)
+        density[k + 1] = problem.fv_interval(k, density[k], control[k], substeps)
+    mismatch = np.abs(density[1:] - frames[1:]).sum((1, 2)) * problem.grid.cell_area
+    return density, control, mismatch
+
+
+def _published(problem: DOCProblem, objective: DirectObjective, x) -> dict:
+    """The plan published for iterate x (:func:`track_frames`) with J, terms and L re-evaluated on it.
+
+    The formation term (7.6) is defined on the GMM means only; it is added as the optimiser has it.
+    """
+    state = objective.forward(x)
+    density, velocity, mismatch = track_frames(problem, objective.flow, state['density'])
+    J, terms, lag = total_cost(problem, density, velocity)
+    if objective.formation is not None:
+        terms[objective.formation.name] = state['terms'][objective.formation.name]
+        J += terms[objective.formation.name]
+        lag[1:] += state['f_values']
+    return dict(density=density, velocity=velocity, J=float(J), terms=terms, lagrangian=lag, fv_mismatch=mismatch)
+

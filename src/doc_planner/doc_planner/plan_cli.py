@@ -55,6 +55,11 @@ def cmd_plan(args) -> int:
     print(f'{scenario.name}: {method} J = {summary["J"]:.6g} ({units["length"]}, {units["time"]} units), '
           f'{summary["iterations"]} iterations, |grad| = {summary["grad_norm"]:.3g}, '
           f'{summary["runtime_s"]:.1f} s, peak {summary["peak_memory_mb"]:.0f} MB')
+    if 'J_gmm' in summary:
+        print(f'  frames: the FV propagation of the control (J above); the GMM frames have '
+              f'J_gmm = {summary["J_gmm"]:.6g}, up to {summary["fv_mismatch_max"]:.3g} L1 from them')
+    for line in summary.get('warnings', []):
+        print(f'  WARNING: {line}')
     if 'kl_goal_final' in summary:
         print(f'  KL(p0||g) = {summary["kl_goal_initial"]:.4g}  ->  KL(p(Tf)||g) = {summary["kl_goal_final"]:.4g}')
     print(f'  wrote {npz} and {js}')

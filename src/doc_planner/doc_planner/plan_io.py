@@ -9,6 +9,46 @@ import numpy as np
 from doc_msgs_py.codecs import DensityPlan, PlanVelocity
 
 PLAN_ARRAYS = ('t', 'x', 'y', 'density', 'velocity', 'obstacle_mask')
+FEASIBILITY_L1 = 0.02        # per-interval L1 (unit mass) a plan's frames may differ from FV(previous frame, control)
+SPEED_RTOL = 1e-9            # |u| ≤ (1 + SPEED_RTOL)·v_max: only rounding above the bound
+
+
+def plan_diagnostics(problem, result, max_iter: int) -> dict:
+    """The plan.json fields saying whether the published plan is one: feasibility and how the solve ended.
+
+    ``fv_residual``: Σ|FV(℘_k, u_k) − ℘_{k+1}|·A per interval of the published frames under their own
+    control (problem.fv_residual, the scheme (6.4)); ``feasible``: every interval ≤ FEASIBILITY_L1 and
+    |u| ≤ v_max. ``fv_mismatch``: per interval, the L1 between the optimiser's own frame and the
+    published one (direct: GMM frame vs its FV propagation; indirect: 0, its frames are the
+    propagation). ``stopped_at_iteration_limit``: iterations ≥ max_iter. ``warnings``: one line each.
+    """
+    from .problem import fv_residual
+    residual = fv_residual(problem, result.density, result.velocity)
+    speed = float(np.sqrt((np.asarray(result.velocity) ** 2).sum(axis=1)).max())
+    mismatch = np.asarray(result.extra.get('fv_mismatch', np.zeros(problem.n_intervals)), float)
+    out = {
+        'fv_mismatch': mismatch.tolist(), 'fv_mismatch_max': float(mismatch.max()),
+        'fv_residual': residual.tolist(), 'fv_residual_max': float(residual.max()),
+        'max_speed': speed, 'speed_bound': float(problem.max_speed),
+        'feasible': bool(residual.max() <= FEASIBILITY_L1 and speed <= (1 + SPEED_RTOL) * problem.max_speed),
+        'stopped_at_iteration_limit': bool(result.nit >= max_iter),
+    }
+    for key in ('J_gmm', 'terms_gmm', 'fv_mismatch_gmm', 'optimizer_feasible'):
+        if key in result.extra:
+            out[key] = result.extra[key]
+    if 'fv_mismatch_gmm' in out:
+        out['fv_mismatch_gmm_max'] = float(max(out['fv_mismatch_gmm']))
+    warnings = []
+    if not out['feasible']:
+        warnings.append(f'infeasible: frames differ from the FV propagation of the control by up to '
+                        f'{residual.max():.3g} (L1, tolerance {FEASIBILITY_L1}), max |u| {speed:.4g} '
+                        f'(bound {problem.max_speed:.4g})')
+    if out['stopped_at_iteration_limit']:
+        warnings.append(f'stopped at the iteration limit ({max_iter})')
+    if out.get('optimizer_feasible') is False:
+        warnings.append('no optimiser iterate met the speed constraints; the published control is saturated')
+    out['warnings'] = warnings
+    return out
 
 
 def save_plan(out_dir, arrays: dict, summary: dict) -> tuple:

@@ -10,7 +10,9 @@ save_dir : str      also write plan.npz / plan.json there (the launcher's run di
 
 Publishes the plan's control field u*(x, t) on /doc/plan/velocity (latched, same plan_version) for
 agents that feed it forward. Publishes /doc/planner/status (latched) while solving and when done or failed; a planning failure
-is reported there with its reason and logged, the node keeps running. /doc/plan/current carries
+is reported there with its reason and logged, the node keeps running. The final 'done' status is level
+WARN when the plan is infeasible or the optimiser stopped at its iteration limit (values ``feasible``,
+``stopped_at_iteration_limit``; the reasons are logged and in plan.json ``warnings``). /doc/plan/current carries
 the frame nearest the sim time for rviz/Foxglove.
 """
 from __future__ import annotations
@@ -78,8 +80,15 @@ class PlannerNode(Node):
         self._plan = plan
         self.get_logger().info(f'published plan v{version}: {plan.density.shape[0]} frames of '
                                f'{plan.ny}x{plan.nx}' + (f', J = {summary["J"]:.6g}' if 'J' in summary else ''))
-        numbers = {k: summary[k] for k in ('J', 'iterations', 'grad_norm', 'runtime_s') if k in summary}
-        self._status('ok', 'done', version=version, **numbers)
+        numbers = {k: float(summary[k]) for k in ('J', 'iterations', 'grad_norm', 'runtime_s', 'fv_mismatch_max',
+                                                  'fv_residual_max', 'feasible', 'stopped_at_iteration_limit')
+                   if k in summary}
+        warnings = summary.get('warnings', [])
+        for line in warnings:
+            self.get_logger().warning(f'plan v{version}: {line}')
+        # The message stays 'done' (the launcher waits for exactly that); level WARN and the flags
+        # feasible / stopped_at_iteration_limit (1 or 0) carry the outcome, plan.json the reasons.
+        self._status('warn' if warnings else 'ok', 'done', version=version, **numbers)
         self._frame_pub.publish(encode_plan_frame_grid(plan, 0, stamp=float(plan.times[0])))
 
     def _solve(self):

@@ -14,10 +14,12 @@ L(t) = Σ_terms weight · value(℘, u): see :class:`CostTerm`.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
+from . import fv
 from .grid import Grid
 
 
@@ -78,6 +80,28 @@ class DOCProblem:
         """Total velocity v = u + currents, (..., 2, ny, nx)."""
         return control if self.currents is None else control + self.currents
 
+    @cached_property
+    def fv_layout(self) -> fv.FaceLayout:
+        """The open faces of the grid (walls and obstacle faces carry no flux, (3.8)–(3.9))."""
+        return fv.FaceLayout.from_grid(self.grid)
+
+    def fv_substeps(self, cfl: float = 0.9) -> np.ndarray:
+        """Explicit-Euler substeps per interval of the scheme (6.4) for any control with |u| ≤ max_speed.
+
+        From the a-priori outflow bound with speeds V + max|ν| per axis (:func:`fv.outflow_rate_bound`),
+        so the count does not depend on the control: the rule of the indirect method, and the one every
+        published plan is checked against (:func:`fv_residual`).
+        """
+        cur = np.zeros(2) if self.currents is None else np.abs(self.currents).reshape(2, -1).max(axis=1)
+        return fv.interval_substeps(self.fv_layout, None, self.times, self.diffusion, cfl,
+                                    speed_bound=(self.max_speed + cur[0], self.max_speed + cur[1]))
+
+    def fv_interval(self, k: int, density: np.ndarray, control: np.ndarray, substeps: np.ndarray) -> np.ndarray:
+        """℘ at t_{k+1} from ℘ = ``density`` at t_k under the control (2, ny, nx) held over interval k, by (6.4)."""
+        h = (self.times[k + 1] - self.times[k]) / substeps[k]
+        step = fv.step_matrix(fv.transport_operator(self.fv_layout, self.drift(control), self.diffusion), h)
+        return fv.advance(np.ravel(density), step, int(substeps[k])).reshape(self.grid.shape)
+
 
 @dataclass
 class PlanResult:
@@ -117,6 +141,16 @@ def lagrangian(terms: Sequence[CostTerm], k: int, p: np.ndarray, u: np.ndarray):
         d_p += term.weight * g_p
         d_u += term.weight * g_u
     return total, per_term, d_p, d_u
+
+
+def fv_residual(problem: DOCProblem, density: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+    """Σ|FV(℘_k, u_k) − ℘_{k+1}|·A per interval (K,): how far a plan's frames are from what its own
+    control produces under the scheme (6.4) (0 up to round-off for a plan that is that propagation)."""
+    substeps = problem.fv_substeps()
+    out = np.empty(problem.n_intervals)
+    for k in range(problem.n_intervals):
+        out[k] = np.abs(problem.fv_interval(k, density[k], velocity[k], substeps) - density[k + 1]).sum()
+    return out * problem.grid.cell_area
 
 
 def total_cost(problem: DOCProblem, density: np.ndarray, velocity: np.ndarray):
