@@ -18,6 +18,7 @@ from .costs import KLTerm, kl_divergence, navigation_terms
 from .currents import current_velocity
 from .gmm import gmm_density
 from .grid import Grid
+from .plan_io import plan_diagnostics
 from .problem import DOCProblem, PlanResult
 
 
@@ -86,18 +87,100 @@ def build_problem(scenario: Scenario, scaled: ScaledScenario | None = None) -> D
                       max_speed=scenario.agents.speed * T / L, diffusion=0.5 * sigma ** 2, currents=currents)
 
 
-def solve_problem(scenario: Scenario, problem: DOCProblem, method: str, callback=None) -> PlanResult:
+def default_starts(scenario: Scenario) -> tuple:
+    """The multi-start candidates (:mod:`doc_planner.multistart`): ``planner.starts`` if the scenario
+    sets it, else all of them for coverage and the zero start alone for navigation."""
+    from .multistart import START_NAMES
+    given = getattr(scenario.planner, 'starts', None)
+    if given:
+        return tuple(given)
+    return START_NAMES if scenario.objective.type == 'coverage' else ('zero',)
+
+
+def probe_iterations(scenario: Scenario) -> int:
+    """Iterations each start gets before the best continues (``planner.start_iterations``, default
+    a fifth of max_iter, at least 10)."""
+    given = getattr(scenario.planner, 'start_iterations', None)
+    return int(given) if given else max(10, scenario.planner.max_iter // 5)
+
+
+def _solver(scenario: Scenario, problem: DOCProblem, method: str):
+    """(solve(start, max_iter, callback) -> PlanResult, how to continue from a result) for the method;
+    ``start`` is a :func:`multistart.start_targets` entry (None: the method's default start)."""
+    from . import multistart
     pl = scenario.planner
     if method == 'indirect':
-        from .indirect import solve_indirect
-        return solve_indirect(problem, basis_size=pl.basis, max_iter=pl.max_iter, tol=pl.tol, callback=callback)
+        from .indirect import IndirectObjective, solve_indirect
+
+        def solve(start, max_iter, callback, x0=None):
+            if start is not None:
+                x0 = multistart.indirect_start(IndirectObjective(problem, pl.basis),
+                                               multistart.start_paths(problem, start))
+            return solve_indirect(problem, basis_size=pl.basis, max_iter=max_iter, tol=pl.tol,
+                                  callback=callback, x0=x0)
+        return solve, lambda result: dict(x0=result.x)
     if method == 'direct':
         from .direct import solve_direct
-        formation = scenario.objective.formation_edge
-        return solve_direct(problem, components=pl.components, max_iter=pl.max_iter, tol=pl.tol,
-                            callback=callback, formation=None if formation is None else formation / scenario.units.length,
-                            formation_weight=scenario.objective.weights['formation'] or 1.0)
+        edge, w_formation = scenario.objective.formation_edge, scenario.objective.weights['formation']
+        # a zero weight means no formation term (not a default of 1)
+        formation = None if edge is None or w_formation == 0 else edge / scenario.units.length
+
+        def solve(start, max_iter, callback, guess=None):
+            if start is not None:
+                guess = multistart.direct_guess(problem, start, pl.components)
+            return solve_direct(problem, components=pl.components, max_iter=max_iter, tol=pl.tol,
+                                callback=callback, formation=formation, formation_weight=w_formation,
+                                guess=guess)
+        return solve, lambda result: dict(guess=np.asarray(result.x).reshape(problem.n_intervals, -1))
     raise ValueError(f"method must be 'indirect' or 'direct', got {method!r}")
+
+
+def solve_problem(scenario: Scenario, problem: DOCProblem, method: str, callback=None,
+                  starts=None, probe: int | None = None) -> PlanResult:
+    """Solve from each start (default :func:`default_starts`) for ``probe`` iterations, continue the
+    lowest J to the full ``planner.max_iter`` and return it; ``result.extra`` records ``start`` (the
+    winner), ``starts`` ({name: J after its probe}) and ``starts_initial`` ({name: J before}).
+
+    A race rather than full runs from every start: costs (max_iter + (n − 1)·probe) iterations.
+    ``callback(iteration, J)`` counts iterations over all starts.
+    """
+    from .multistart import start_targets
+    names = tuple(starts) if starts is not None else default_starts(scenario)
+    solve, resume = _solver(scenario, problem, method)
+    max_iter = scenario.planner.max_iter
+    done = [0]
+
+    def counted(offset):
+        def report(iteration, J):
+            done[0] = offset + iteration
+            if callback is not None:
+                callback(done[0], J)
+        return report
+
+    if len(names) == 1:
+        targets = start_targets(problem, names)
+        result = solve(targets[names[0]], max_iter, counted(0))
+        result.extra.update(start=names[0], starts={names[0]: float(result.J)},
+                            starts_initial={names[0]: float(result.extra.get('J_initial', np.nan))})
+        return result
+    probe = probe_iterations(scenario) if probe is None else int(probe)
+    targets = start_targets(problem, names)
+    runs = {}
+    for name in names:
+        runs[name] = solve(targets[name], min(probe, max_iter), counted(done[0]))
+    winner = min(runs, key=lambda n: runs[n].J)
+    best = runs[winner]
+    left = max_iter - best.nit
+    if left > 0 and not best.success:
+        more = solve(None, left, counted(done[0]), **resume(best))
+        if more.J <= best.J:
+            more.nit += best.nit
+            more.extra['J_initial'] = best.extra.get('J_initial', np.nan)
+            best = more
+    best.extra.update(start=winner, starts={n: float(r.J) for n, r in runs.items()},
+                      starts_initial={n: float(r.extra.get('J_initial', np.nan)) for n, r in runs.items()},
+                      start_iterations=probe)
+    return best
 
 
 def peak_memory_mb() -> float:
@@ -130,7 +213,10 @@ def solve_scenario(scenario: Scenario, method: str | None = None, callback=None)
         'message': result.message, 'runtime_s': wall, 'peak_memory_mb': peak_memory_mb(),
         'units': {'length': scenario.units.length_name, 'time': scenario.units.time_name},
         'J_initial': float(result.extra.get('J_initial', float('nan'))),
+        'start': result.extra['start'], 'starts': result.extra['starts'],
+        'starts_initial': result.extra['starts_initial'],
     }
+    summary.update(plan_diagnostics(problem, result, scenario.planner.max_iter))   # feasible, fv_mismatch, ...
     if scaled.goal_density is not None:
         goal = KLTerm(scaled.goal_density, grid.cell_area)   # its floor is the planner's
         kl = lambda p: float(kl_divergence(p, goal.g, grid.cell_area, goal.floor))  # noqa: E731
