@@ -6,10 +6,14 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from doc_msgs_py.policies import POLICIES, STATIC_POLICIES
+from doc_planner.geodesic import METRIC_ERROR
 from doc_planner.gmm import as_gmm
-from doc_agents.baselines import (baseline_plan, greedy_goal_assignment, grid_mixture, initial_poses,
-                                  optimal_goal_assignment, random_mixture, sample_density_grid, sample_gmm_in,
-                                  sample_uniform, seeded_rng)
+from doc_agents.baselines import (baseline_plan, geodesic_goal_assignment, greedy_goal_assignment, grid_lattice,
+                                  grid_mixture, initial_poses, optimal_goal_assignment, random_mixture,
+                                  sample_density_grid, sample_gmm_in, sample_uniform, seeded_rng)
+from doc_agents.core import AgentConfig, AgentCore, SwarmSim, step_cores
+from doc_agents.navfn import NavigationField
 from doc_planner.obstacles import obstacle_distance
 
 BOUNDS = (0.0, 16.0, 0.0, 16.0)
@@ -56,11 +60,52 @@ def test_grid_and_random_mixtures():
     np.testing.assert_allclose(mix.means, expected)
     np.testing.assert_allclose(mix.covs[0], np.eye(2))              # σ = spacing/4 = 1
     assert np.allclose(mix.weights, 1 / 16)
-    with_obstacles = grid_mixture(BOUNDS, 25, (BOX, DISC), 0.55)
-    rho = obstacle_distance(with_obstacles.means, (BOX, DISC))[0]
-    assert with_obstacles.weights.size < 25 and np.all(rho > 0.55 + 0.8)
     rnd = random_mixture(BOUNDS, 20, np.random.default_rng(3), (BOX, DISC), 0.55)
     assert rnd.means.shape == (20, 2) and obstacle_distance(rnd.means, (BOX, DISC))[0].min() > 0.55
+
+
+def _kept_by_lattice(bounds, obstacles, clearance, top=20):
+    """{(cols, rows): components kept}, for lattices with near-square cells, computed point by point."""
+    out = {}
+    w, h = bounds[1] - bounds[0], bounds[3] - bounds[2]
+    for cols in range(1, top + 1):
+        for rows in range(1, top + 1):
+            if not 2 / 3 <= (w / cols) / (h / rows) <= 3 / 2:
+                continue
+            sigma = max(w / cols, h / rows) / 4
+            means = np.array([[bounds[0] + (i + 0.5) * w / cols, bounds[2] + (j + 0.5) * h / rows]
+                              for i in range(cols) for j in range(rows)])
+            out[cols, rows] = int((obstacle_distance(means, obstacles)[0] > clearance + sigma).sum()) \
+                if obstacles else len(means)
+    return out
+
+
+@pytest.mark.parametrize('z', [9, 16, 17])
+def test_grid_deployment_keeps_z_components_off_the_obstacles(z):
+    """Seed 8.3: z components remain after removing those overlapping obstacles; the lattice is the
+    smallest (fewest points) with near-square cells that keeps exactly z, or the closest count."""
+    obstacles, clearance = (BOX, DISC), 0.55
+    mix = grid_mixture(BOUNDS, z, obstacles, clearance)
+    sigma = np.sqrt(mix.covs[0].diagonal()).max()
+    assert np.all(obstacle_distance(mix.means, obstacles)[0] > clearance + sigma)
+    assert np.allclose(mix.weights, 1 / mix.weights.size)
+    kept = _kept_by_lattice(BOUNDS, obstacles, clearance)
+    closest = min(abs(k - z) for k in kept.values())
+    assert abs(mix.weights.size - z) == closest
+    smallest = min(c * r for (c, r), k in kept.items() if abs(k - z) == closest)
+    cols, rows = grid_lattice(BOUNDS, z, obstacles, clearance)
+    assert cols * rows == smallest and kept[cols, rows] == mix.weights.size
+    assert grid_mixture(BOUNDS, z).weights.size == z or not any(k == z for k in
+                                                               _kept_by_lattice(BOUNDS, (), 0.0).values())
+
+
+def test_baseline_plan_takes_the_component_counts():
+    a = baseline_plan('grid', 200, 7, BOUNDS, G0, obstacles=(BOX, DISC), clearance=0.55, grid_components=9)
+    b = baseline_plan('grid', 200, 7, BOUNDS, G0, obstacles=(BOX, DISC), clearance=0.55, grid_components=20)
+    assert not np.array_equal(a.initial_poses, b.initial_poses)
+    r1 = baseline_plan('random', 50, 7, BOUNDS, G0, random_components=3)
+    r2 = baseline_plan('random', 50, 7, BOUNDS, G0, random_components=30)
+    assert not np.array_equal(r1.initial_poses, r2.initial_poses)
 
 
 def brute_force_greedy(starts, goals):
@@ -90,15 +135,16 @@ def test_assignments_against_brute_force():
 
 
 def test_plans_are_reproducible_from_the_seed_alone():
-    for policy in ('doc', 'sgd', 'assignment', 'uniform', 'grid', 'random'):
-        a = baseline_plan(policy, 30, 7, BOUNDS, G0, goal=GOAL, obstacles=(BOX, DISC), clearance=0.55)
-        b = baseline_plan(policy, 30, 7, BOUNDS, G0, goal=GOAL, obstacles=(BOX, DISC), clearance=0.55)
-        c = baseline_plan(policy, 30, 8, BOUNDS, G0, goal=GOAL, obstacles=(BOX, DISC), clearance=0.55)
+    kw = dict(goal=GOAL, obstacles=(BOX, DISC), clearance=0.55, navigation_cells=(48, 48))
+    for policy in POLICIES:
+        a = baseline_plan(policy, 30, 7, BOUNDS, G0, **kw)
+        b = baseline_plan(policy, 30, 7, BOUNDS, G0, **kw)
+        c = baseline_plan(policy, 30, 8, BOUNDS, G0, **kw)
         np.testing.assert_array_equal(a.initial_poses, b.initial_poses)
         assert not np.array_equal(a.initial_poses, c.initial_poses)
         if a.goals is not None:
             np.testing.assert_array_equal(a.goals, b.goals)
-        assert a.moving == (policy not in ('uniform', 'grid', 'random'))
+        assert a.moving == (policy not in STATIC_POLICIES)
     sgd = baseline_plan('sgd', 30, 7, BOUNDS, G0, goal=GOAL)
     hungarian = baseline_plan('assignment', 30, 7, BOUNDS, G0, goal=GOAL)
     # same goal samples, different assignment; Hungarian never costs more than greedy
@@ -118,3 +164,90 @@ def test_initial_poses_and_rng_streams():
     np.testing.assert_allclose(poses[:, :2].mean(axis=0), [3, 12], atol=0.2)
     assert seeded_rng(1, 'goals').random() != seeded_rng(1, 'initial').random()
     assert seeded_rng(1, 'goals').random() == seeded_rng(1, 'goals').random()
+
+
+# ---------------------------------------------------------------- navfn: a wall with a gap at the top
+WALL_BOUNDS = (0.0, 20.0, 0.0, 10.0)
+WALL = SimpleNamespace(points=np.array([[9.0, 0.0], [11.0, 0.0], [11.0, 7.5], [9.0, 7.5]]))
+LEFT = as_gmm([{'weight': 1.0, 'mean': [4, 3], 'cov': [[0.5, 0], [0, 0.5]]}])
+RIGHT = as_gmm([{'weight': 1.0, 'mean': [16, 3], 'cov': [[0.5, 0], [0, 0.5]]}])
+
+
+def _around_the_wall(s, g):
+    """Length of the shortest path from s (left of the wall) to g (right) over its top corners."""
+    a, b = np.array([9.0, 7.5]), np.array([11.0, 7.5])
+    return np.linalg.norm(s - a) + 2.0 + np.linalg.norm(b - g)
+
+
+def test_geodesic_costs_go_round_the_wall():
+    nav = NavigationField(WALL_BOUNDS, (80, 40), (WALL,))
+    rng = np.random.default_rng(5)
+    starts = np.column_stack([rng.uniform(1, 7, 8), rng.uniform(0.5, 6.5, 8)])
+    goals = np.column_stack([rng.uniform(13, 19, 5), rng.uniform(0.5, 6.5, 5)])
+    cost = nav.cost_matrix(starts, goals)
+    exact = np.array([[_around_the_wall(s, g) for g in goals] for s in starts])
+    # 0.25 km cells: the mask is exact to half a cell diagonal at the corners, the graph errs ≤ 2.75 %
+    assert np.all(np.abs(cost - exact) <= METRIC_ERROR * exact + 0.5)
+
+
+def test_navfn_assignment_minimises_the_geodesic_cost_and_uses_every_goal_once():
+    nav = NavigationField(WALL_BOUNDS, (80, 40), (WALL,))
+    rng = np.random.default_rng(6)
+    # starts on both sides of the wall, goals too: straight-line and geodesic costs disagree
+    starts = np.column_stack([rng.uniform(1, 19, 7), rng.uniform(0.5, 6.5, 7)])
+    starts = starts[obstacle_distance(starts, (WALL,))[0] > 0.3]
+    goals = np.column_stack([rng.uniform(1, 19, starts.shape[0]), rng.uniform(0.5, 6.5, starts.shape[0])])
+    goals = goals[obstacle_distance(goals, (WALL,))[0] > 0.3]
+    n = min(len(starts), len(goals))
+    starts, goals = starts[:n], goals[:n]
+    cost = nav.cost_matrix(starts, goals)
+    geo = geodesic_goal_assignment(starts, goals, nav)
+    assert sorted(geo) == list(range(n))
+    total = lambda a: cost[np.arange(n), a].sum()  # noqa: E731
+    best = min(permutations(range(n)), key=lambda p: total(np.array(p)))
+    assert total(geo) == pytest.approx(total(np.array(best)))
+    assert total(geo) <= total(optimal_goal_assignment(starts, goals)) + 1e-9
+    plan = baseline_plan('navfn', 12, 3, WALL_BOUNDS, LEFT, goal=RIGHT, obstacles=(WALL,), navigation_cells=(80, 40))
+    sgd = baseline_plan('sgd', 12, 3, WALL_BOUNDS, LEFT, goal=RIGHT, obstacles=(WALL,))
+    np.testing.assert_array_equal(np.sort(plan.goals, axis=0), np.sort(sgd.goals, axis=0))   # same samples
+    assert len({tuple(g) for g in plan.goals}) == 12
+
+
+def _wall_run(policy, model, n=6, steps=250, dt=0.1):
+    plan = baseline_plan(policy, n, 3, WALL_BOUNDS, LEFT, goal=RIGHT, obstacles=(WALL,), navigation_cells=(80, 40))
+    cfg = AgentConfig(model=model, policy=policy, speed=1.0, control_dt=0.02, bandwidth=0.5, bounds=WALL_BOUNDS)
+    cores = [AgentCore(i, cfg, plan.initial_poses[i], obstacles=(WALL,), goal=plan.goals[i],
+                       navigation=plan.navigation) for i in range(n)]
+    sim = SwarmSim(cores, np.random.default_rng(0))
+    inside = 0
+    for k in range(steps):
+        sim.step(k * dt, dt)
+        inside += int((obstacle_distance(sim.positions, (WALL,))[0] <= 0).sum())
+    return np.linalg.norm(sim.positions - plan.goals, axis=1), inside
+
+
+@pytest.mark.parametrize('model', ['unicycle', 'single_integrator'])
+def test_navfn_robots_reach_goals_behind_a_wall_where_sgd_is_trapped(model):
+    """Goals 12 km east, behind a 7.5 km wall with a gap above it: the path over the top is ~16 km,
+    25 time units at speed 1 are enough. sgd pulls straight into the wall and stalls there."""
+    nav_dist, nav_inside = _wall_run('navfn', model)
+    sgd_dist, _ = _wall_run('sgd', model)
+    assert nav_dist.max() < 0.2 and nav_inside == 0
+    assert sgd_dist.min() > 4.0                       # still west of the wall (it is 2 km thick)
+
+
+def test_navfn_cores_stepped_together_move_as_each_alone():
+    """A host steps its robots in one call: each must still descend its own goal's field."""
+    plan = baseline_plan('navfn', 4, 3, WALL_BOUNDS, LEFT, goal=RIGHT, obstacles=(WALL,), navigation_cells=(80, 40))
+    cfg = AgentConfig(model='unicycle', policy='navfn', speed=1.0, control_dt=0.02, bounds=WALL_BOUNDS)
+    make = lambda i: AgentCore(i, cfg, plan.initial_poses[i], obstacles=(WALL,), goal=plan.goals[i],  # noqa: E731
+                               navigation=plan.navigation)
+    together = [make(i) for i in (3, 0, 2)]
+    alone = [make(i) for i in (3, 0, 2)]
+    for k in range(20):
+        step_cores(together, k * 0.1, 0.1)
+        for c in alone:
+            step_cores([c], k * 0.1, 0.1)
+    np.testing.assert_allclose([c.pose for c in together], [c.pose for c in alone], atol=1e-12)
+    with pytest.raises(ValueError, match='navigation'):
+        AgentCore(0, cfg, plan.initial_poses[0], goal=plan.goals[0])

@@ -87,3 +87,19 @@ def test_source_offset_gives_sub_cell_accuracy_near_a_point():
     np.testing.assert_allclose(d[near], e[near])
     assert (d >= e - 1e-12).all()
     assert (d - e <= METRIC_ERROR * e + 0.05).all()   # a 2-leg path: goal → source centre → cell
+
+
+def test_point_fields_batch_equals_one_point_at_a_time():
+    from doc_planner.geodesic import point_distance_fields
+    free = np.ones((25, 30), bool)
+    free[:18, 14] = False                             # a wall with a gap above it
+    x, y = np.arange(30) + 0.5, np.arange(25) + 0.5
+    rng = np.random.default_rng(0)
+    points = np.column_stack([rng.uniform(0, 13, 5), rng.uniform(0, 25, 5)])
+    batch = point_distance_fields(free, x, y, points, chunk=2)   # chunks of 2, 2, 1: super-sources do not mix
+    xx, yy = np.meshgrid(x, y)
+    for k, (px, py) in enumerate(points):
+        e = np.hypot(xx - px, yy - py)
+        one = geodesic_distance(free, 1.0, 1.0, e <= 1.5, source_offset=e)
+        np.testing.assert_allclose(batch[k], one)
+        assert (batch[k][free & (xx < 14)] >= e[free & (xx < 14)] - 1e-12).all()   # same side: ≥ straight

@@ -4,9 +4,10 @@ Parameters
 ----------
 robot_id : int         this robot's id (row of the seeded initial poses; the id in its kernels)
 scenario : str         scenario file or shipped name (dynamics, radio, control, seed)
-policy : str           'doc' | 'sgd' | 'assignment' | 'uniform' | 'grid' | 'random' | '' (scenario's)
+policy : str           one of doc_msgs_py.policies.POLICIES (doc, sgd, assignment, navfn, uniform, grid,
+                       random) | '' (scenario's)
 gossip_variant : str   'push_pull' (the paper's protocol) | 'overhear' | 'exchange_only'
-goal_density : str     sgd/assignment on a coverage scenario: goal_density.npz (`doc-swarm plan --static-goal`)
+goal_density : str     sgd/assignment/navfn on a coverage scenario: goal_density.npz (`doc-swarm plan --static-goal`)
 stats_period : int     ticks between /doc/agent_stats reports
 
 Per /clock tick t: merge the gossip already delivered (rclpy would hand it over one message per wait,
@@ -24,6 +25,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
 from doc_msgs_py import topics
+from doc_msgs_py.policies import policy_info
 from doc_msgs_py.runtime import spin_nodes, take_pending
 from doc_msgs_py.codecs import (AgentState, DecodeError, KernelMessage, KeyValueReport, decode_clock,
                                 decode_kernel_message, decode_plan, decode_plan_velocity, encode_agent_state,
@@ -62,7 +64,7 @@ class AgentNode(Node):
         self.declare_parameter('policy', '', d("policy ('' : the scenario's)"))
         self.declare_parameter('gossip_variant', 'push_pull', d('push_pull | overhear | exchange_only'))
         self.declare_parameter('stats_period', 10, d('ticks between /doc/agent_stats reports'))
-        self.declare_parameter('goal_density', '', d('sgd/assignment goal density file (coverage scenarios)'))
+        self.declare_parameter('goal_density', '', d('sgd/assignment/navfn goal density file (coverage scenarios)'))
         self.robot_id = self.get_parameter('robot_id').value if robot_id is None else robot_id
         if self.robot_id < 0:
             raise ValueError("parameter 'robot_id' (>= 0) is required")
@@ -100,8 +102,8 @@ class AgentNode(Node):
         return self.core.pose[:2] * self.setup.L
 
     def _update_cells(self) -> None:
-        if self.core.config.policy != 'doc':
-            return            # only DOC uses the density estimate: baselines (sgd, statics) do not gossip
+        if not policy_info(self.core.config.policy).planned:
+            return            # only DOC uses the density estimate: baselines (sgd, navfn, statics) do not gossip
         cell = neighbourhood_cell(self._position_si(), self._cell_size)
         if cell == self._cell:
             return
@@ -154,7 +156,7 @@ class AgentNode(Node):
 
     @property
     def feeds_forward(self) -> bool:
-        return self.setup.config.policy == 'doc' and self.setup.config.feedforward
+        return policy_info(self.setup.config.policy).planned and self.setup.config.feedforward
 
     def _decoded(self, decode, msg, kind: str):
         """``decode(msg)``, or None after counting and logging a malformed ``kind`` message."""

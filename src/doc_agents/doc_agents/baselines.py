@@ -1,4 +1,4 @@
-"""Baseline policies and deployments (DESIGN §5, dissertation 7.2.3 and 8.3), decentralised by seed.
+"""Baseline policies and deployments (dissertation 7.2.3 and 8.3), decentralised by seed.
 
 Every random draw comes from :func:`seeded_rng` (scenario seed + a purpose string), so every agent
 computes the same initial poses, goal samples and assignments as everyone else without a server:
@@ -9,13 +9,19 @@ agent i takes row i of the arrays returned here.
   first), then steers down U = w_a‖s − q‖ + w_b·U_rep with (7.5) (:mod:`doc_agents.control`).
 * ``assignment`` — the same goal samples, optimal assignment (Hungarian, minimum total *squared*
   distance: the CAPT choice, whose straight-line paths do not cross), same steering.
+* ``navfn`` — the same goal samples, Hungarian assignment of minimum total *geodesic* distance
+  (around obstacles, :mod:`doc_agents.navfn`), then descent of the geodesic distance to the own goal
+  plus U_rep, same (7.5): what a user would pick over sgd when obstacles stand between ℘₀ and g.
 * ``uniform``, ``grid``, ``random`` — static deployments: positions sampled (finite-mixture
-  sampling, rejecting points outside W or closer than ``clearance`` r to an obstacle). By default the
+  sampling, rejecting points outside W or closer than ``clearance`` r to an obstacle); the grid and
+  random mixtures have the seed's component counts as scenario keys (``baselines.grid_components``:
+  lattice components kept off the obstacles, ``baselines.random_components``). By default the
   sensors are **placed** there and stay (the paper's deployments are static sensor positions);
   ``static_mode='drive'`` instead starts them from the initial distribution and drives them to the
   deployment points (Hungarian assignment), like ``assignment``.
 
-Bounds are (x_min, x_max, y_min, y_max); units are the caller's.
+Bounds are (x_min, x_max, y_min, y_max); units are the caller's. Policy names and properties:
+:mod:`doc_msgs_py.policies`.
 """
 from __future__ import annotations
 
@@ -23,14 +29,11 @@ import zlib
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 from scipy.spatial.distance import cdist
 
+from doc_msgs_py.policies import policy_info
 from doc_planner.gmm import GMM, as_gmm, sample_gmm
 from doc_planner.obstacles import obstacle_distance
-
-POLICIES = ('doc', 'sgd', 'assignment', 'uniform', 'grid', 'random')
-STATIC_POLICIES = ('uniform', 'grid', 'random')
 
 
 def seeded_rng(seed: int, purpose: str) -> np.random.Generator:
@@ -88,35 +91,73 @@ def sample_density_grid(x, y, density, n: int, rng, bounds, obstacles=(), cleara
     return _rejection_sample(draw, n, bounds, obstacles, clearance)
 
 
-def _lattice_sigma(bounds, z: int):
-    cols = int(np.ceil(np.sqrt(z)))
-    rows = int(np.ceil(z / cols))
+def _lattice(bounds, cols: int, rows: int):
+    """Means (rows·cols, 2) at the cell centres of a cols × rows partition of W and σ = spacing/4
+    per axis (neighbouring blobs meet at 2σ)."""
     spacing = np.array([(bounds[1] - bounds[0]) / cols, (bounds[3] - bounds[2]) / rows])
-    return cols, rows, spacing, spacing / 4.0
+    gx = bounds[0] + (np.arange(cols) + 0.5) * spacing[0]
+    gy = bounds[2] + (np.arange(rows) + 0.5) * spacing[1]
+    return np.stack(np.meshgrid(gx, gy), axis=-1).reshape(-1, 2), spacing / 4.0
+
+
+def _kept(means, sigma, obstacles, clearance) -> np.ndarray:
+    """Components not overlapping an obstacle: mean farther than clearance + max σ from every one."""
+    if obstacles is None or not len(obstacles):
+        return np.ones(means.shape[0], bool)
+    rho, _ = obstacle_distance(means, obstacles)
+    return rho > clearance + sigma.max()
+
+
+def grid_lattice(bounds, z: int = 16, obstacles=(), clearance: float = 0.0) -> tuple:
+    """(cols, rows) of the grid deployment's lattice: z components must remain after removing those
+    overlapping obstacles (seed 8.3: "z = 17 ... where the components overlapping the obstacles
+    were removed").
+
+    Rule: among lattices whose cells have an aspect ratio within [2/3, 3/2] (so the blobs stay
+    round), the one whose kept count is closest to z; ties go to the fewest lattice points, then to
+    the squarest cells. Without obstacles on a square W and a square z this is √z × √z.
+    """
+    z = int(z)
+    if z < 1:
+        raise ValueError(f'grid deployment needs z >= 1 components, got {z}')
+    width, height = bounds[1] - bounds[0], bounds[3] - bounds[2]
+    best, best_key = None, None
+    top = 4 * int(np.ceil(np.sqrt(z))) + 4
+    for cols in range(1, top + 1):
+        for rows in range(1, top + 1):
+            aspect = (width / cols) / (height / rows)
+            if not 2 / 3 <= aspect <= 3 / 2:
+                continue
+            means, sigma = _lattice(bounds, cols, rows)
+            kept = int(_kept(means, sigma, obstacles, clearance).sum())
+            key = (abs(kept - z), cols * rows, abs(np.log(aspect)))
+            if best_key is None or key < best_key:
+                best, best_key = (cols, rows), key
+    if best is None:
+        raise ValueError(f'no lattice with near-square cells fits W {bounds}')
+    return best
 
 
 def grid_mixture(bounds, z: int = 16, obstacles=(), clearance: float = 0.0) -> GMM:
-    """Grid deployment density: z components on a lattice (4 × 4 for z = 16), equal weights.
+    """Grid deployment density: the lattice of :func:`grid_lattice` (4 × 4 for z = 16 on a square W
+    without obstacles), the components overlapping obstacles removed, equal weights.
 
-    Means at the centres of a cols × rows partition of W (cols = ⌈√z⌉), σ = spacing/4 per axis
-    (neighbouring blobs meet at 2σ). With obstacles, components whose mean lies closer than
-    clearance + max σ to an obstacle are removed (the paper's "components overlapping the obstacles").
+    Means at the cell centres of a cols × rows partition of W, σ = spacing/4 per axis. A component
+    overlaps an obstacle when its mean lies closer than clearance + max σ to it.
     """
-    cols, rows, spacing, sigma = _lattice_sigma(bounds, z)
-    gx = bounds[0] + (np.arange(cols) + 0.5) * spacing[0]
-    gy = bounds[2] + (np.arange(rows) + 0.5) * spacing[1]
-    means = np.stack(np.meshgrid(gx, gy), axis=-1).reshape(-1, 2)[:z]
-    if obstacles is not None and len(obstacles):
-        rho, _ = obstacle_distance(means, obstacles)
-        means = means[rho > clearance + sigma.max()]
+    cols, rows = grid_lattice(bounds, z, obstacles, clearance)
+    means, sigma = _lattice(bounds, cols, rows)
+    means = means[_kept(means, sigma, obstacles, clearance)]
     covs = np.broadcast_to(np.diag(sigma ** 2), (means.shape[0], 2, 2))
     return GMM(np.full(means.shape[0], 1.0 / means.shape[0]), means, covs)
 
 
 def random_mixture(bounds, z: int, rng, obstacles=(), clearance: float = 0.0) -> GMM:
     """Random deployment density: z equally weighted components, means uniform over W at least
-    ``clearance`` from obstacles, σ as for a z-component grid (spacing/4)."""
-    _, _, _, sigma = _lattice_sigma(bounds, z)
+    ``clearance`` (the sensor range r, seed 8.3) from obstacles, σ = spacing/4 of a ⌈√z⌉ × ⌈z/⌈√z⌉⌉
+    lattice over W (the grid deployment's blob size for z components)."""
+    cols = int(np.ceil(np.sqrt(z)))
+    _, sigma = _lattice(bounds, cols, int(np.ceil(z / cols)))
     means = sample_uniform(z, rng, bounds, obstacles, clearance)
     return GMM(np.full(z, 1.0 / z), means, np.broadcast_to(np.diag(sigma ** 2), (z, 2, 2)).copy())
 
@@ -140,7 +181,24 @@ def greedy_goal_assignment(starts, goals) -> np.ndarray:
 
 def optimal_goal_assignment(starts, goals) -> np.ndarray:
     """Goal index per start minimising the total squared distance (Hungarian; CAPT)."""
-    cost = cdist(np.asarray(starts, float), np.asarray(goals, float), 'sqeuclidean')
+    return _hungarian(cdist(np.asarray(starts, float), np.asarray(goals, float), 'sqeuclidean'))
+
+
+def geodesic_goal_assignment(starts, goals, navigation) -> np.ndarray:
+    """Goal index per start minimising the total geodesic distance (Hungarian on
+    ``navigation.cost_matrix``, :class:`doc_agents.navfn.NavigationField`). A start with no free
+    path to a goal pays, for that pair, more than any reachable assignment could cost in total."""
+    cost = navigation.cost_matrix(starts, goals)
+    finite = np.isfinite(cost)
+    if not finite.all():
+        cost = np.where(finite, cost, (cost[finite].sum() if finite.any() else 0.0) + 1.0 +
+                        cdist(np.asarray(starts, float), np.asarray(goals, float)))
+    return _hungarian(cost)
+
+
+def _hungarian(cost) -> np.ndarray:
+    # imported here: an agent process of any other policy never loads scipy.optimize
+    from scipy.optimize import linear_sum_assignment
     rows, cols = linear_sum_assignment(cost)
     choice = np.full(cost.shape[0], -1)
     choice[rows] = cols
@@ -168,38 +226,52 @@ def sample_goal_states(goal, n: int, rng, bounds, obstacles=(), clearance: float
 @dataclass(frozen=True)
 class BaselinePlan:
     """What each agent needs: row i of ``initial_poses`` (N, 3) and of ``goals`` (N, 2) (None for
-    ``doc`` and placed static deployments); ``moving`` False for sensors placed and kept still."""
+    ``doc`` and placed static deployments); ``moving`` False for sensors placed and kept still;
+    ``navigation`` the :class:`~doc_agents.navfn.NavigationField` of the goals (``navfn`` only; each
+    goal registered under its robot's row)."""
     policy: str
     initial_poses: np.ndarray
     goals: np.ndarray | None
     moving: bool
+    navigation: object = None
 
 
 def baseline_plan(policy: str, n: int, seed: int, bounds, initial, goal=None, obstacles=(),
-                  clearance: float = 0.0, z: int | None = None, static_mode: str = 'placed') -> BaselinePlan:
-    """Initial poses and goals for ``policy`` (one of :data:`POLICIES`), identical on every agent.
+                  clearance: float = 0.0, grid_components: int = 16, random_components: int = 16,
+                  static_mode: str = 'placed', navigation_cells: tuple | None = None) -> BaselinePlan:
+    """Initial poses and goals for ``policy`` (one of :data:`doc_msgs_py.policies.POLICIES`),
+    identical on every agent.
 
-    ``goal``: goal description for ``sgd``/``assignment`` (see :func:`sample_goal_states`).
-    ``z``: components of the grid (default 16) or random (default 16) deployment.
+    ``goal``: goal description for the goal-sample policies (see :func:`sample_goal_states`).
+    ``grid_components``: components the grid deployment keeps off the obstacles
+    (:func:`grid_lattice`); ``random_components``: components of the random deployment.
+    ``navigation_cells``: (nx, ny) of the ``navfn`` grid over W (:func:`doc_agents.navfn.navigation_grid`).
     """
-    if policy not in POLICIES:
-        raise ValueError(f'policy must be one of {POLICIES}, got {policy!r}')
+    info = policy_info(policy)
     poses = initial_poses(n, initial, seed, bounds, obstacles, clearance)
-    if policy == 'doc':
+    if info.planned:
         return BaselinePlan(policy, poses, None, True)
-    if policy in ('sgd', 'assignment'):
+    if info.goal_samples:
         if goal is None:
             raise ValueError(f'policy {policy!r} needs a goal distribution or goal points')
         goals = sample_goal_states(goal, n, seeded_rng(seed, 'goals'), bounds, obstacles, clearance)
+        if policy == 'navfn':
+            if navigation_cells is None:
+                raise ValueError("policy 'navfn' needs navigation_cells (the grid of its distance fields)")
+            from .navfn import NavigationField
+            nav = NavigationField(bounds, navigation_cells, obstacles)
+            goals = goals[geodesic_goal_assignment(poses[:, :2], goals, nav)]
+            for i, g in enumerate(goals):
+                nav.register(i, g)
+            return BaselinePlan(policy, poses, goals, True, nav)
         assign = greedy_goal_assignment if policy == 'sgd' else optimal_goal_assignment
         return BaselinePlan(policy, poses, goals[assign(poses[:, :2], goals)], True)
     rng = seeded_rng(seed, 'deployment')
     if policy == 'uniform':
         points = sample_uniform(n, rng, bounds, obstacles, clearance)
     else:
-        zc = 16 if z is None else int(z)
-        mix = grid_mixture(bounds, zc, obstacles, clearance) if policy == 'grid' else \
-            random_mixture(bounds, zc, rng, obstacles, clearance)
+        mix = grid_mixture(bounds, grid_components, obstacles, clearance) if policy == 'grid' else \
+            random_mixture(bounds, int(random_components), rng, obstacles, clearance)
         points = sample_gmm_in(mix, n, rng, bounds, obstacles, clearance)
     if static_mode == 'placed':
         return BaselinePlan(policy, np.column_stack([points, poses[:, 2]]), None, False)

@@ -13,7 +13,8 @@ Per control step τ (``control_dt``, the paper's 3 s) of :meth:`AgentCore.step`:
    mismatch ∫½(℘̂ − ℘*)² with respect to the agent's own position (its kernel moves with it,
    :func:`~doc_agents.control.mismatch_gradient`); measured to hold a static plan's spread where
    the pointwise law (5.1) lets constant-speed agents disperse (see tests/unit/test_agents_core.py).
-   ``sgd`` / ``assignment``: ∇U of U = w_a‖s − q‖ + w_b·U_rep at the current position;
+   ``sgd`` / ``assignment``: ∇U of U = w_a‖s − q‖ + w_b·U_rep at the current position; ``navfn``:
+   the same with the geodesic distance D(q) to the goal for ‖s − q‖ (:mod:`doc_agents.navfn`);
 3. steer along −∇U: unicycle with (7.5) at constant speed, single integrator at speed v_max.
    ``feedforward`` (beyond the paper, ``doc``): steer along u*(x, τ) + feedback_gain·speed·(−∇U)/‖∇U‖
    instead, u* the planner's control field (:func:`~doc_agents.control.feedforward_velocity`); the
@@ -137,6 +138,23 @@ def goal_potential(points, goals, obstacles, w_a, w_b, eta, rho0):
     return combined_potential(dist, u_rep, w_a, w_b), combined_potential(g_att, g_rep, w_a, w_b)
 
 
+def navigation_potential(points, goals, navigation, stack, obstacles, w_a, w_b, eta, rho0):
+    """U = w_a·D(q) + w_b·U_rep and its gradient at ``points`` (N, 2): the ``navfn`` baseline, (8.3)'s
+    potential with the geodesic distance D to the goal (:mod:`doc_agents.navfn`) for ‖s − q‖.
+
+    ``stack`` = ``navigation.stacked(ids)``, row i the field of agent i's goal ``goals[i]``. Where
+    D is not resolved — within ``navigation.near`` of the goal, or no reachable corner of the cell —
+    the straight pull (q − s)/‖q − s‖ of sgd is used, and its distance.
+    """
+    dist, g_att = goal_attraction(points, goals)
+    value, descent = navigation.sample(stack, points)
+    straight = (dist < navigation.near) | ~np.isfinite(value) | ~np.isfinite(descent).all(axis=1)
+    value = np.where(straight, dist, value)
+    g_att = np.where(straight[:, None], g_att, -np.nan_to_num(descent))
+    u_rep, g_rep = repulsive_field(points, obstacles, eta, rho0)
+    return combined_potential(value, u_rep, w_a, w_b), combined_potential(g_att, g_rep, w_a, w_b)
+
+
 def functional_attraction_gradient(points, centres, mask, bandwidth, smoothed_plan, t_eval, obstacles,
                                    w_a, w_r, eta, rho0):
     """w_a·∇[(℘̂ − ℘*) ∗ K_H] + w_r·∇U_rep at ``points`` (N, 2) (the ``functional`` attraction).
@@ -175,7 +193,7 @@ class SwarmState:
 
 
 def _direction(config: AgentConfig, state: SwarmState, t: float, plan, obstacles, goals, smoothed_plan,
-               support=None):
+               support=None, navigation=None):
     """−∇U per agent (N, 2) and distance to goal (None for ``doc``)."""
     xy = state.poses[:, :2]
     rho0 = config.influence_distance
@@ -200,18 +218,23 @@ def _direction(config: AgentConfig, state: SwarmState, t: float, plan, obstacles
             grad = grad + support_pull_gradient(x_eval, support, t + config.lookahead, config.support_pull, scale)
         return -grad, None
     eta = default_eta_goal(rho0) if config.goal_eta is None else config.goal_eta
-    _, grad = goal_potential(xy, goals, obstacles, config.goal_w_a, config.goal_w_b, eta, rho0)
+    if config.policy == 'navfn' and navigation is not None:
+        _, grad = navigation_potential(xy, goals, *navigation, obstacles, config.goal_w_a, config.goal_w_b, eta, rho0)
+    else:
+        _, grad = goal_potential(xy, goals, obstacles, config.goal_w_a, config.goal_w_b, eta, rho0)
     return -grad, np.linalg.norm(goals - xy, axis=1)
 
 
 def advance(config: AgentConfig, state: SwarmState, t: float, dt: float, plan=None, obstacles=(),
-            goals=None, moving=None, rng=None, drift=None, smoothed_plan=None, support=None) -> SwarmState:
+            goals=None, moving=None, rng=None, drift=None, smoothed_plan=None, support=None,
+            navigation=None) -> SwarmState:
     """Integrate N agents from t to t + dt in equal substeps ≤ ``control_dt`` (modifies ``state``).
 
     ``goals`` (N, 2) for ``sgd``/``assignment``; ``moving`` (N,) bool (False: placed sensor, held
     still); ``rng`` for the integrator noise; ``drift`` currents ν(q); ``smoothed_plan`` =
     ``plan.smoothed(bandwidth)`` for the functional attraction (computed here if not given);
-    ``support`` = ``plan.support_distance()`` for ``support_pull`` (likewise).
+    ``support`` = ``plan.support_distance()`` for ``support_pull`` (likewise). ``navigation`` =
+    (NavigationField, its ``stacked`` fields of the N agents' goals) for ``navfn``.
     """
     if config.policy == 'doc' and config.attraction == 'functional' and plan is not None \
             and smoothed_plan is None:
@@ -231,7 +254,7 @@ def advance(config: AgentConfig, state: SwarmState, t: float, dt: float, plan=No
         if not go.any():
             state.velocity[:] = 0.0
             continue
-        direction, dist = _direction(config, state, tau, plan, obstacles, goals, smoothed_plan, support)
+        direction, dist = _direction(config, state, tau, plan, obstacles, goals, smoothed_plan, support, navigation)
         speed = np.where(go, np.broadcast_to(speed_command(config.speed, dist, config.slow_radius), (n,)), 0.0)
         if config.policy == 'doc' and config.feedforward:
             plan_control = plan.control(state.poses[:, :2], tau)
@@ -274,17 +297,22 @@ class AgentCore:
     ``initial_pose`` [x, y, θ]; ``plan`` a :class:`~doc_planner.plan_field.PlanField` (or None until
     one arrives); ``goal`` [x, y] for ``sgd``/``assignment`` (or a driven static deployment);
     ``moving`` False for a placed static sensor; ``rng`` for gossip partner choice and noise
-    (derive it from the scenario seed, e.g. ``seeded_rng(seed, f'agent/{id}')``); ``drift`` currents.
+    (derive it from the scenario seed, e.g. ``seeded_rng(seed, f'agent/{id}')``); ``drift`` currents;
+    ``navigation`` the :class:`~doc_agents.navfn.NavigationField` holding this robot's goal field
+    under its ``robot_id`` (``navfn``; shared by the cores of a host).
     """
 
     def __init__(self, robot_id: int, config: AgentConfig, initial_pose, plan=None, obstacles=(),
-                 goal=None, moving: bool = True, rng=None, drift=None, t0: float = 0.0):
+                 goal=None, moving: bool = True, rng=None, drift=None, t0: float = 0.0, navigation=None):
         if config.policy != 'doc' and moving and goal is None:
             raise ValueError(f'a moving agent with policy {config.policy!r} needs a goal')
         self.robot_id = int(robot_id)
         self.config = config
         self.obstacles = tuple(obstacles)
         self.goal = None if goal is None else np.asarray(goal, dtype=float).reshape(2)
+        if config.policy == 'navfn' and moving and navigation is None:
+            raise ValueError("policy 'navfn' needs the navigation field of its goal")
+        self.navigation = navigation
         self.moving = bool(moving)
         self.rng = np.random.default_rng() if rng is None else rng
         self.drift = drift
@@ -413,8 +441,9 @@ def step_cores(cores: list, t: float, dt: float, rng=None) -> None:
     used for its own KDE (sets are padded to a common length and masked). Noise from ``rng``
     (default: the first core's)."""
     first = cores[0]
-    if any(c.config != first.config or c.plan is not first.plan for c in cores[1:]):
-        raise ValueError('step_cores needs cores sharing one AgentConfig and one plan')
+    if any(c.config != first.config or c.plan is not first.plan or c.navigation is not first.navigation
+           for c in cores[1:]):
+        raise ValueError('step_cores needs cores sharing one AgentConfig, one plan and one navigation field')
     states = [c.state() for c in cores]
     k = max(s.kernels.shape[1] for s in states)
     n = len(states)
@@ -426,7 +455,10 @@ def step_cores(cores: list, t: float, dt: float, rng=None) -> None:
                        kernels, mask, np.concatenate([s.own for s in states]))
     goals = None if first.goal is None else np.array([c.goal for c in cores])
     moving = np.array([c.moving for c in cores])
+    navigation = None
+    if first.navigation is not None and goals is not None:
+        navigation = (first.navigation, first.navigation.stacked([c.robot_id for c in cores]))
     state = advance(first.config, state, t, dt, first.plan, first.obstacles, goals, moving,
-                    first.rng if rng is None else rng, first.drift, first.smoothed_plan, first.support)
+                    first.rng if rng is None else rng, first.drift, first.smoothed_plan, first.support, navigation)
     for i, c in enumerate(cores):
         c._adopt(state.poses[i], state.velocity[i], t + dt)

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from doc_msgs_py.policies import policy_info
 from doc_msgs_py.scenario import Scenario
 from doc_planner.currents import current_velocity
 from doc_planner.plan_field import PlanField
@@ -17,6 +18,7 @@ from doc_planner.planning import scaled_gmm, scaled_obstacles
 
 from .baselines import BaselinePlan, baseline_plan, seeded_rng
 from .core import AgentConfig, AgentCore
+from .navfn import navigation_grid
 
 # Kernels older than this many ticks are dropped (must exceed the multi-hop gossip latency; the
 # bench measures ≤ 21 rounds to full knowledge at N = 500).
@@ -46,7 +48,8 @@ class SwarmSetup:
         goal = None if self.baseline.goals is None else self.baseline.goals[robot_id]
         return AgentCore(robot_id, self.config, self.baseline.initial_poses[robot_id], plan=plan,
                          obstacles=self.obstacles, goal=goal, moving=self.baseline.moving,
-                         rng=seeded_rng(self.scenario.seed, f'agent/{robot_id}'), drift=self.drift())
+                         rng=seeded_rng(self.scenario.seed, f'agent/{robot_id}'), drift=self.drift(),
+                         navigation=self.baseline.navigation)
 
     def plan_field(self, plan, velocity=None) -> PlanField:
         """A decoded DensityPlan (SI) — with its PlanVelocity if given — as a PlanField in scenario
@@ -79,11 +82,12 @@ class SwarmSetup:
 
 
 def baseline_goal(scenario: Scenario, policy: str, goal_density=None):
-    """Goal description (scenario units) for ``sgd``/``assignment``: the scenario's ``goal`` GMM, or
+    """Goal description (scenario units) for the goal-sample policies (sgd, assignment, navfn:
+    :data:`doc_msgs_py.policies.GOAL_POLICIES`): the scenario's ``goal`` GMM, or
     ``goal_density`` = (x, y, density) in SI — for coverage, the static optimum of the cost at T_f
     (:mod:`doc_planner.static_goal`, seed 8.3). None for the other policies."""
     L = scenario.units.length
-    if policy not in ('sgd', 'assignment'):
+    if not policy_info(policy).goal_samples:
         return None
     if goal_density is not None:
         x, y, density = goal_density
@@ -96,7 +100,7 @@ def baseline_goal(scenario: Scenario, policy: str, goal_density=None):
 
 def swarm_setup(scenario: Scenario, policy: str | None = None, gossip_variant: str = 'push_pull',
                 goal_density=None) -> SwarmSetup:
-    """``goal_density``: (x, y, density) in SI for sgd/assignment (see :func:`baseline_goal`)."""
+    """``goal_density``: (x, y, density) in SI for the goal-sample policies (see :func:`baseline_goal`)."""
     s = scenario
     L, T = s.units.length, s.units.time
     policy = policy or s.policy
@@ -115,6 +119,9 @@ def swarm_setup(scenario: Scenario, policy: str | None = None, gossip_variant: s
         attraction=c.attraction, support_pull=c.support_pull, feedforward=c.feedforward,
         feedback_gain=c.feedback_gain, gossip_variant=gossip_variant)
     goal = baseline_goal(s, policy, goal_density)
+    b = s.baselines
     baseline = baseline_plan(policy, a.count, s.seed, bounds, scaled_gmm(s.initial, L), goal=goal,
-                             obstacles=obstacles, clearance=clearance)
+                             obstacles=obstacles, clearance=clearance, grid_components=b.grid_components,
+                             random_components=b.random_components,
+                             navigation_cells=navigation_grid(bounds, (s.nx, s.ny), config.influence_distance))
     return SwarmSetup(s, config, baseline, obstacles, L, T)

@@ -10,13 +10,16 @@ from __future__ import annotations
 import json
 import os
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
 
+from doc_msgs_py.policies import POLICIES, policy_info
+
 from .procs import die_with_parent, ros2_run_command
 
-# DESIGN §8: the seed's numbers, keyed by scenario name → row label → {column: value}.
+# The seed's numbers (Tables 7.1, 8.1, 8.2), keyed by scenario name → row label → {column: value}.
 SEED_TABLES = {
     'ch7_currents': {'doc-direct': {'J': 78.79, 'runtime_h': 58.31, 'memory_gb': 3.75},
                      'doc-indirect': {'J': 67.16, 'runtime_h': 11.44, 'memory_gb': 4.62},
@@ -31,7 +34,7 @@ SEED_TABLES = {
 
 def cases(policies, methods):
     for policy in policies:
-        for method in (methods if policy == 'doc' else [None]):
+        for method in (methods if policy_info(policy).planned else [None]):
             yield policy, method, f'{policy}-{method}' if method else policy
 
 
@@ -54,6 +57,7 @@ def run_case(args, policy, method, label, repeat) -> dict:
             'kl_goal_initial': report['kl_goal_initial'], 'coverage_mean': report['coverage_mean'],
             'obstacle_violations': report['obstacle_violations'], 'agents_lost': report['agents_lost'],
             'detections': report['track_detections'], 'targets': report['track_targets'],
+            'robots_trapped_fraction': report.get('robots_trapped_fraction'),
             'plan_J': plan.get('J'), 'planner_runtime_s': plan.get('runtime_s', 0.0),
             'planner_peak_mb': plan.get('peak_memory_mb', 0.0),
             'wall_s': report.get('launcher_wall_time_s')}
@@ -65,7 +69,8 @@ def summarize(rows, labels) -> list:
         ok = [r for r in rows if r['label'] == label and 'failed' not in r]
         failed = [r['failed'] for r in rows if r['label'] == label and 'failed' in r]
         entry = {'label': label, 'runs': len(ok), 'failed': failed}
-        for key in ('J', 'plan_J', 'kl_goal_final', 'detections', 'planner_runtime_s', 'planner_peak_mb', 'wall_s'):
+        for key in ('J', 'plan_J', 'kl_goal_final', 'detections', 'robots_trapped_fraction', 'planner_runtime_s',
+                    'planner_peak_mb', 'wall_s'):
             values = [r[key] for r in ok if r.get(key) is not None]
             if values:
                 entry[key] = (float(np.mean(values)), float(np.std(values)))
@@ -110,6 +115,10 @@ def cmd_compare(args) -> int:
     from .scenario_files import load_named_scenario
     scenario = load_named_scenario(args.scenario)      # ScenarioError → exit 2 before anything runs
     policies = [p for p in args.policies.split(',') if p]
+    for p in policies:
+        if p not in POLICIES:
+            print(f'doc-swarm compare: --policies: {p!r} is not one of {",".join(POLICIES)}', file=sys.stderr)
+            return 2
     methods = [m for m in args.methods.split(',') if m]
     labels = [label for _, _, label in cases(policies, methods)]
     rows = []
@@ -131,12 +140,12 @@ def cmd_compare(args) -> int:
 def add_parser(sub) -> None:
     p = sub.add_parser('compare', help='run several policies/methods on one scenario and tabulate')
     p.add_argument('scenario')
-    p.add_argument('--policies', default='doc,sgd,uniform,grid,random,assignment')
+    p.add_argument('--policies', default=','.join(POLICIES), help=f'comma-separated, of {",".join(POLICIES)}')
     p.add_argument('--methods', default='indirect', help='planner methods for doc, e.g. direct,indirect')
     p.add_argument('--repeats', type=int, default=1)
     p.add_argument('--agents', type=int)
     p.add_argument('--seed', type=int, default=1, help='seed of repeat 0; repeat r uses seed + r')
-    p.add_argument('--agents-per-process', type=int, default=1)
+    p.add_argument('--agents-per-process', default='auto', help="as for run: an integer or 'auto'")
     p.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID for every run (they run one after another)')
     p.add_argument('--out', required=True)
     p.set_defaults(func=cmd_compare)

@@ -18,7 +18,7 @@ blocked cells at corners (rounding one blocked cell costs 4 unit steps, not 2√
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse import coo_matrix
+from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 # Half of the 16-neighbour stencil (the graph is undirected): (di, dj) in (row = y, column = x).
@@ -51,8 +51,8 @@ def _crossed_cells(di: int, dj: int) -> tuple:
 
 
 def grid_graph(free: np.ndarray, dx: float, dy: float):
-    """Sparse (n, n) matrix of the 16-neighbour graph over the cells of ``free`` (ny, nx), row-major
-    node numbering; an edge joins two free cells whose segment crosses free cells only."""
+    """Sparse (n, n) symmetric matrix of the 16-neighbour graph over the cells of ``free`` (ny, nx),
+    row-major node numbering; an edge joins two free cells whose segment crosses free cells only."""
     free = np.asarray(free, bool)
     ny, nx = free.shape
     idx = np.arange(ny * nx).reshape(ny, nx)
@@ -67,14 +67,29 @@ def grid_graph(free: np.ndarray, dx: float, dy: float):
         for ci, cj in _crossed_cells(di, dj):
             ok &= free[i0 + ci:i1 + ci, j0 + cj:j1 + cj]
         src = idx[i0:i1, j0:j1][ok]
-        rows.append(src)
-        cols.append(src + di * nx + dj)
-        weights.append(np.full(src.size, np.hypot(di * dy, dj * dx)))
+        rows += [src, src + di * nx + dj]
+        cols += [src + di * nx + dj, src]
+        weights += [np.full(src.size, np.hypot(di * dy, dj * dx))] * 2
     n = ny * nx
     if not rows:
-        return coo_matrix((n, n)).tocsr()
+        return csr_matrix((n, n))
     return coo_matrix((np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
                       shape=(n, n)).tocsr()
+
+
+def _with_super_sources(graph, targets: list, offsets: list, c: float):
+    """``graph`` plus one node per entry of ``targets`` (arrays of cell indices), joined to those
+    cells by one-way edges of ``offsets`` + c (csgraph drops zero-weight edges; c is subtracted again
+    afterwards). One-way, so no path passes through a super-source."""
+    n = graph.shape[0]
+    g = graph.tocoo()
+    extra_rows = np.concatenate([np.full(t.size, n + k) for k, t in enumerate(targets)])
+    extra_cols = np.concatenate(targets)
+    extra_w = np.concatenate(offsets) + c
+    m = n + len(targets)
+    return coo_matrix((np.concatenate([g.data, extra_w]), (np.concatenate([g.row, extra_rows]),
+                                                           np.concatenate([g.col, extra_cols]))),
+                      shape=(m, m)).tocsr()
 
 
 def geodesic_distance(free: np.ndarray, dx: float, dy: float, sources: np.ndarray,
@@ -94,18 +109,48 @@ def geodesic_distance(free: np.ndarray, dx: float, dy: float, sources: np.ndarra
         return out
     graph = grid_graph(free, dx, dy) if graph is None else graph
     if source_offset is None:
-        dist = dijkstra(graph, directed=False, indices=src, min_only=True)
+        dist = dijkstra(graph, directed=True, indices=src, min_only=True)
     else:
-        # A virtual super-source joined to each source cell by an edge of its offset (+ c > 0, since
-        # csgraph drops zero-weight edges), subtracted again afterwards.
         n, c = graph.shape[0], float(min(dx, dy))
         offset = np.asarray(source_offset, float).ravel()[src]
-        extra = coo_matrix((offset + c, (np.full(src.size, n), src)), shape=(n + 1, n + 1))
-        big = coo_matrix(graph, shape=(n, n))
-        full = coo_matrix((np.concatenate([big.data, extra.data]),
-                           (np.concatenate([big.row, extra.row]), np.concatenate([big.col, extra.col]))),
-                          shape=(n + 1, n + 1)).tocsr()
-        dist = dijkstra(full, directed=False, indices=n)[:n] - c
+        dist = dijkstra(_with_super_sources(graph, [src], [offset], c), directed=True, indices=n)[:n] - c
     out.ravel()[:] = dist
     out[~free] = np.inf
+    return out
+
+
+def point_distance_fields(free: np.ndarray, x: np.ndarray, y: np.ndarray, points, graph=None,
+                          near: float = 1.5, chunk: int = 64) -> np.ndarray:
+    """Geodesic distance (K, ny, nx) from each of ``points`` (K, 2) to every cell centre.
+
+    ``x`` (nx,), ``y`` (ny,): the cell centres (uniform). The free cells within ``near`` cell sizes
+    of a point start with their exact Euclidean distance to it (a super-source per point, see
+    :func:`geodesic_distance`'s ``source_offset``), or the nearest free cell if none is that close;
+    obstacles thinner than that radius would be jumped. Dijkstra runs ``chunk`` points at a time.
+    """
+    free = np.asarray(free, bool)
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    dx, dy = x[1] - x[0], y[1] - y[0]
+    pts = np.atleast_2d(np.asarray(points, float))
+    graph = grid_graph(free, dx, dy) if graph is None else graph
+    cells = np.flatnonzero(free)
+    cx, cy = x[cells % x.size], y[cells // x.size]
+    out = np.full((pts.shape[0],) + free.shape, np.inf)
+    if cells.size == 0:
+        return out
+    n, c = graph.shape[0], float(min(dx, dy))
+    for lo in range(0, pts.shape[0], chunk):
+        targets, offsets = [], []
+        for px, py in pts[lo:lo + chunk]:
+            e = np.hypot(cx - px, cy - py)
+            close = e <= near * max(dx, dy)
+            if not close.any():
+                close = e == e.min()
+            targets.append(cells[close])
+            offsets.append(e[close])
+        k = len(targets)
+        dist = dijkstra(_with_super_sources(graph, targets, offsets, c), directed=True,
+                        indices=np.arange(n, n + k))
+        out[lo:lo + k].reshape(k, -1)[:] = dist[:, :n] - c
+    out[:, ~free] = np.inf
     return out

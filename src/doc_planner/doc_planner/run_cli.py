@@ -17,6 +17,7 @@ from pathlib import Path
 
 import yaml
 
+from doc_msgs_py.policies import POLICIES, policy_info
 from doc_msgs_py.scenario import parse_scenario
 
 from . import procs
@@ -164,7 +165,8 @@ class Launcher:
             from .recorder import McapRecorder
             self.recorder = McapRecorder(self.watcher.node, self.out / 'run.mcap', include_gossip=args.record_gossip)
         p = lambda name, value: ['-p', f'{name}:={value}']  # noqa: E731
-        if s.policy == 'doc':
+        planned = policy_info(s.policy).planned
+        if planned:
             self.core['planner'] = self.start('planner', procs.ros2_run_command('doc_planner', 'planner', ros_args=[
                 *p('scenario', self.scenario_file), *p('method', method), *p('save_dir', self.out)]))
             print(f'planning ({method}) ...', flush=True)
@@ -179,13 +181,13 @@ class Launcher:
             print(f'plan ready: J = {st.get("J", float("nan")):.6g}, {int(st.get("iterations", 0))} iterations',
                   flush=True)
         self.core['monitor'] = self.start('monitor', procs.ros2_run_command('doc_planner', 'monitor', ros_args=[
-            *p('scenario', self.scenario_file), *p('method', method if s.policy == 'doc' else 'none'),
+            *p('scenario', self.scenario_file), *p('method', method if planned else 'none'),
             *p('out_dir', self.out), *p('expected_agents', s.agents.count),
             *p('roster_timeout', float(args.start_timeout))]))
         self.core['sim_clock'] = self.start('sim_clock', procs.ros2_run_command('doc_agents', 'sim_clock', ros_args=[
             *p('scenario', self.scenario_file), *p('expected_agents', s.agents.count), *p('wait_for_monitor', 'true'),
             *p('start_timeout', float(args.start_timeout))]))
-        goal_density = self.static_goal() if s.policy in ('sgd', 'assignment') and s.goal is None else None
+        goal_density = self.static_goal() if policy_info(s.policy).goal_samples and s.goal is None else None
         for name, command in agent_commands(self.scenario_file, s.agents.count, args.agents_per_process, goal_density):
             self.start(name, command)
         print(f'started {s.agents.count} agents in {len(self.procs) - len(self.core)} processes; '
@@ -200,7 +202,7 @@ class Launcher:
         return report
 
     def static_goal(self) -> Path:
-        """Goal density of the sgd/assignment baselines on a coverage scenario (seed 8.3), computed once
+        """Goal density of the goal-sample baselines on a coverage scenario (seed 8.3), computed once
         here so the agents need not: DIR/goal_density.npz, handed to them as a parameter."""
         from .static_goal import describe, write_static_goal
         print('computing the static goal density of the baseline (min of L at T_f, seed 8.3) ...', flush=True)
@@ -265,8 +267,10 @@ def _interrupt(signum, frame):
 def cmd_run(args) -> int:
     raw, scenario = resolved_scenario(args)        # ScenarioError → exit 2 before anything starts
     launcher = Launcher(args, raw, scenario)
-    if args.agents_per_process < 1:
-        print('doc-swarm run: --agents-per-process must be at least 1', file=sys.stderr)
+    try:
+        args.agents_per_process = procs.robots_per_process(args.agents_per_process, scenario.agents.count)
+    except ValueError as exc:
+        print(f'doc-swarm run: {exc}', file=sys.stderr)
         return 2
     # Also when SIGINT arrives ignored (a background job of a script): Python then installs no
     # KeyboardInterrupt of its own, and an interrupt must still stop every node.
@@ -296,11 +300,12 @@ def add_parser(sub) -> None:
     p = sub.add_parser('run', help='run a scenario with real nodes (planner, monitor, sim_clock, agents)')
     p.add_argument('scenario')
     p.add_argument('--agents', type=int, help='override agents.count')
-    p.add_argument('--policy', choices=('doc', 'sgd', 'uniform', 'grid', 'random', 'assignment'))
+    p.add_argument('--policy', choices=POLICIES, help='; '.join(f'{n}: {policy_info(n).description}' for n in POLICIES))
     p.add_argument('--method', choices=('indirect', 'direct'))
     p.add_argument('--seed', type=int)
-    p.add_argument('--agents-per-process', type=int, default=1,
-                   help='agent nodes hosted per process (one executor); >1 for large swarms')
+    p.add_argument('--agents-per-process', default='auto',
+                   help="robot nodes hosted per process (one executor each): an integer (1 = one process per "
+                        "robot) or 'auto' (default: the swarm spread over one process per core)")
     p.add_argument('--out', default='runs/latest', help='output directory (report.json, PNGs, logs/)')
     p.add_argument('--record', action='store_true', help='record the run to DIR/run.mcap (Foxglove, ros2 bag)')
     p.add_argument('--record-gossip', action='store_true', help='include gossip traffic in the recording')

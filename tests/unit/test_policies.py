@@ -1,0 +1,37 @@
+"""The one policy registry: every place that lists or branches on policies reads it."""
+import argparse
+
+import pytest
+
+from doc_msgs_py.policies import GOAL_POLICIES, POLICIES, REGISTRY, STATIC_POLICIES, policy_info
+
+
+def test_registry_properties():
+    assert POLICIES == ('doc', 'sgd', 'assignment', 'navfn', 'uniform', 'grid', 'random')
+    assert GOAL_POLICIES == ('sgd', 'assignment', 'navfn')
+    assert STATIC_POLICIES == ('uniform', 'grid', 'random')
+    assert [n for n in POLICIES if REGISTRY[n].planned] == ['doc']
+    assert [n for n in POLICIES if not REGISTRY[n].moves] == list(STATIC_POLICIES)
+    # the goal assignments use every robot's start: sgd's greedy rule and both Hungarian ones
+    assert [n for n in POLICIES if REGISTRY[n].global_information] == ['sgd', 'assignment', 'navfn']
+    for name in POLICIES:
+        p = policy_info(name)
+        assert p.name == name and p.description and '\n' not in p.description
+        assert not (p.goal_samples and p.static_deployment)
+    with pytest.raises(ValueError, match='navfn'):
+        policy_info('nope')
+    with pytest.raises(AttributeError):
+        REGISTRY['sgd'].moves = False          # frozen
+
+
+def test_cli_choices_come_from_the_registry():
+    from doc_planner import compare_cli, run_cli
+    parser = argparse.ArgumentParser()
+    sub = parser.add_subparsers()
+    run_cli.add_parser(sub)
+    compare_cli.add_parser(sub)
+    run = sub.choices['run']
+    action = next(a for a in run._actions if a.dest == 'policy')
+    assert tuple(action.choices) == POLICIES
+    compare = sub.choices['compare']
+    assert next(a for a in compare._actions if a.dest == 'policies').default == ','.join(POLICIES)
