@@ -98,6 +98,12 @@ def test_valid_scenario_converts_to_si():
     ('control.feedback_gain', -0.5, 'control.feedback_gain', 'non-negative'),
     ('seed', -4, 'seed', 'non-negative integer'),
     ('name', '', 'name', 'non-empty string'),
+    ('obstacles.0.points', [[6, 6], [19, 6], [9, 9]], 'obstacles[0].points', 'inside the workspace'),
+    ('obstacles.1.center', [-1, 4], 'obstacles[1].center', 'inside the workspace'),
+    ('initial.gmm.0.mean', [7.5, 7.5], 'initial.gmm[0].mean', 'lies inside obstacles[0]'),
+    ('initial.gmm.0.mean', [12.5, 4.5], 'initial.gmm[0].mean', 'lies inside obstacles[1]'),
+    ('control.law', 'fancy', 'control.law', 'must be one of'),
+    ('baselines.grid_components', 0, 'baselines.grid_components', 'positive integer'),
 ])
 def test_invalid_scenario_names_the_key(path, value, key, words):
     with pytest.raises(ScenarioError) as err:
@@ -185,7 +191,7 @@ def test_omitted_weights_take_the_seeds_and_zero_stays_zero():
     s = parse_scenario(with_change('objective.weights', {'coverage': 0, 'energy': 0}))
     assert s.objective.weights['coverage'] == 0.0 and s.objective.weights['energy'] == 0.0
     nav = with_change('objective', {'type': 'navigation'})
-    nav['goal'] = {'gmm': [{'weight': 1.0, 'mean': [12, 4], 'cov': [[1, 0], [0, 1]]}]}
+    nav['goal'] = {'gmm': [{'weight': 1.0, 'mean': [12, 12], 'cov': [[1, 0], [0, 1]]}]}
     s = parse_scenario(nav)                                            # navigation: seed 7.2.1
     assert s.objective.weights == {'kl': 20.0, 'coverage': 0.0, 'obstacle': 0.1, 'energy': 1.0, 'formation': 0.0}
 
@@ -223,3 +229,13 @@ def test_baseline_component_counts():
     assert (s.baselines.grid_components, s.baselines.random_components) == (17, 20)
     with pytest.raises(ScenarioError, match=r'^baselines\.random_components: must be a positive integer'):
         parse_scenario(with_change('baselines', {'random_components': 0}))
+
+
+def test_a_concave_polygon_does_not_contain_its_notch():
+    # An L-shaped obstacle: its bounding box contains (7.5, 7.5), the shape does not.
+    data = with_change('obstacles.0.points', [[6, 6], [9, 6], [9, 7], [7, 7], [7, 9], [6, 9]])
+    data['initial']['gmm'][0]['mean'] = [8.0, 8.0]
+    assert parse_scenario(data).initial.means[0] == pytest.approx([8000.0, 8000.0])
+    data['initial']['gmm'][0]['mean'] = [6.5, 8.5]
+    with pytest.raises(ScenarioError, match=r'^initial\.gmm\[0\]\.mean: lies inside obstacles\[0\]$'):
+        parse_scenario(data)

@@ -16,11 +16,12 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from .geometry import inside_polygon
+from .policies import POLICIES
 from .scenario_schema import CONTROL_LAWS, REQUIRED, WEIGHT_DEFAULTS, Derived, default, first_unknown_key
 
 LENGTH_UNITS = {'m': 1.0, 'km': 1000.0}
 TIME_UNITS = {'s': 1.0, 'min': 60.0, 'h': 3600.0}
-POLICIES = ('doc', 'sgd', 'uniform', 'grid', 'random', 'assignment')
 MAX_AGENTS = 100_000
 MAX_CELLS_PER_AXIS = 1024
 
@@ -366,6 +367,11 @@ def parse_scenario(data, source: str = '') -> Scenario:
     if not isinstance(obs_raw, list):
         raise ScenarioError('obstacles', f'must be a list, got {type(obs_raw).__name__}')
     obstacles = tuple(_obstacle(o, f'obstacles[{i}]', L) for i, o in enumerate(obs_raw))
+    for i, (o, raw) in enumerate(zip(obstacles, obs_raw)):
+        inside = _in_workspace(o.points if isinstance(o, PolygonObstacle) else o.center[None], workspace)
+        if not inside.all():
+            field_name = 'points' if isinstance(o, PolygonObstacle) else 'center'
+            raise ScenarioError(f'obstacles[{i}].{field_name}', f'must lie inside the workspace, got {raw[field_name]!r}')
 
     ag = _get(data, 'agents', '')
     agents = AgentSpec(
@@ -382,6 +388,8 @@ def parse_scenario(data, source: str = '') -> Scenario:
 
     initial = _gmm(_get(data, 'initial', ''), 'initial', L, workspace)
     goal = _gmm(data['goal'], 'goal', L, workspace) if data.get('goal') is not None else None
+    for key, mixture in (('initial', initial), ('goal', goal)):
+        _check_means_outside(mixture, key, obstacles)
 
     cur = data.get('currents') or {}
     comps = _get(cur, 'components', 'currents') if cur else []
@@ -476,6 +484,25 @@ def _objective(ob, L, T, workspace, goal) -> ObjectiveSpec:
         obstacle_eta=_positive(_get(obst, 'eta', 'objective.obstacle'), 'objective.obstacle.eta'),
         obstacle_rho0=_positive(_get(obst, 'rho0', 'objective.obstacle'), 'objective.obstacle.rho0') * L,
     )
+
+
+def _in_workspace(points, workspace) -> np.ndarray:
+    x_min, x_max, y_min, y_max = workspace
+    p = np.atleast_2d(points)
+    return (p[:, 0] >= x_min) & (p[:, 0] <= x_max) & (p[:, 1] >= y_min) & (p[:, 1] <= y_max)
+
+
+def _check_means_outside(mixture: GMMSpec | None, key: str, obstacles) -> None:
+    """A mixture component centred inside an obstacle puts its mass where no robot can be."""
+    if mixture is None:
+        return
+    for j, o in enumerate(obstacles):
+        if isinstance(o, PolygonObstacle):
+            inside = inside_polygon(mixture.means, o.points)
+        else:
+            inside = np.linalg.norm(mixture.means - o.center, axis=1) <= o.radius
+        if inside.any():
+            raise ScenarioError(f'{key}.gmm[{int(np.argmax(inside))}].mean', f'lies inside obstacles[{j}]')
 
 
 def _check_formation(objective: ObjectiveSpec, planner: PlannerSpec) -> None:

@@ -8,16 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-
-def _inside_polygon(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
-    """(N,) even–odd rule: a ray from each point toward +x crosses the boundary an odd number of
-    times iff the point is inside (numpy only: agent processes import no plotting library)."""
-    a, b = vertices, np.roll(vertices, -1, axis=0)
-    px, py = points[:, 0:1], points[:, 1:2]                 # (N, 1) against (M,) edges
-    straddles = (a[:, 1] > py) != (b[:, 1] > py)
-    with np.errstate(divide='ignore', invalid='ignore'):
-        x_cross = a[:, 0] + (py - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
-    return np.count_nonzero(straddles & (px < x_cross), axis=1) % 2 == 1
+from doc_msgs_py.geometry import inside_polygon
 
 
 def _polygon_signed_distance(points: np.ndarray, vertices: np.ndarray):
@@ -34,7 +25,7 @@ def _polygon_signed_distance(points: np.ndarray, vertices: np.ndarray):
     rows = np.arange(points.shape[0])
     d = dist[rows, k]
     direction = diff[rows, k] / np.maximum(d, 1e-300)[:, None]
-    inside = _inside_polygon(points, vertices)
+    inside = inside_polygon(points, vertices)
     sign = np.where(inside, -1.0, 1.0)
     # Inside, the nearest boundary point lies outward, opposite to diff: the gradient of the
     # signed distance always points away from the obstacle.
