@@ -6,7 +6,9 @@ from doc_agents.swarm_setup import swarm_setup
 from doc_planner.grid import Grid
 from doc_planner.problem import DOCProblem
 from doc_planner.scenario_files import load_named_scenario
-from doc_planner.static_goal import load_goal_density, save_goal_density, scenario_static_goal, static_goal_density
+from doc_planner.coverage import CoverageTerm
+from doc_planner.static_goal import (MAX_ITER, load_goal_density, save_goal_density, scenario_static_goal,
+                                     static_goal_density, write_static_goal)
 from doc_msgs_py.scenario import CircleObstacle
 
 
@@ -58,6 +60,68 @@ def test_coverage_goal_sits_where_the_targets_end():
     xx, yy = np.meshgrid(arrays['x'] / 1000.0, arrays['y'] / 1000.0)
     centre = np.array([(w * xx).sum(), (w * yy).sum()])
     assert np.linalg.norm(centre - final.mean(0)) < 0.5, (centre, final.mean(0))
+
+
+def _final_point_detections(densities, grid, n_sensors, k, r, track_length, n=20000, seed=0):
+    """Monte Carlo of L at T_f for the 'remaining' window (only the targets' final points are left):
+    per trial one target (origin ~ N((2, 2), 0.3 I) | W, θ ~ U[0, 0.52]) and N sensors from the
+    density (cell ∝ mass, uniform inside it); detected when ≥ k sensors lie within r of the final
+    point. The same draws for every density (common random numbers). Returns [(P, hits (n,))]."""
+    rng = np.random.default_rng(seed)
+    origins = rng.multivariate_normal([2.0, 2.0], 0.3 * np.eye(2), 3 * n)
+    origins = origins[((origins >= grid.x_min) & (origins <= grid.x_max)).all(1)][:n]
+    theta = rng.uniform(0.0, 0.52, n)
+    end = origins + track_length * np.column_stack([np.cos(theta), np.sin(theta)])
+    u, jx, jy = rng.random((3, n, n_sensors))
+    out = []
+    for p in densities:
+        cdf = np.cumsum(p.ravel())
+        cell = np.minimum(np.searchsorted(cdf / cdf[-1], u), cdf.size - 1)
+        iy, ix = np.divmod(cell, grid.nx)
+        sx, sy = grid.x_min + (ix + jx) * grid.dx, grid.y_min + (iy + jy) * grid.dy
+        hits = ((sx - end[:, :1]) ** 2 + (sy - end[:, 1:]) ** 2 <= r ** 2).sum(1) >= k
+        out.append((hits.mean(), hits))
+    return out
+
+
+def test_converges_and_its_optimum_beats_perturbed_densities_by_monte_carlo():
+    """A small coverage problem (6 × 6 km, 10 sensors, k = 2, r = 0.5, 1 km tracks): scipy reports
+    convergence well inside the cap, and a Monte Carlo of targets and sensors — not the optimiser's
+    objective — confirms its value and that blending with uniform or shifting by a cell loses
+    (measured 2026-12-16: P 0.599 vs 0.476 and 0.517, paired SE 0.003)."""
+    grid = Grid(0.0, 6.0, 0.0, 6.0, 12, 12)
+    times = np.array([0.0, 5.0])
+    target = (np.array([1.0]), np.array([[2.0, 2.0]]), np.array([[[0.3, 0.0], [0.0, 0.3]]]))
+    term = CoverageTerm(grid, times, target, [[0.0, 0.52]], 0.2, 0.5, 10, 2)
+    uniform = np.ones(grid.shape) / grid.integrate(np.ones(grid.shape))
+    result = static_goal_density(DOCProblem(grid, times, uniform, [term], max_speed=1.0))
+    assert result.success, result.message
+    assert result.iterations == result.nit < MAX_ITER
+    opt = result.density
+    perturbed = [0.7 * opt + 0.3 * uniform, np.roll(opt, 1, axis=1), np.roll(opt, -1, axis=0)]
+    (p_opt, hits_opt), *others = _final_point_detections([opt] + perturbed, grid, 10, 2, 0.5, 1.0)
+    se = np.sqrt(p_opt * (1 - p_opt) / hits_opt.size)
+    assert abs(p_opt - (-result.value)) < 4 * se + 0.005
+    for p_other, hits in others:
+        paired_se = np.std(hits_opt.astype(float) - hits) / np.sqrt(hits.size)
+        assert p_opt - p_other > 4 * paired_se + 0.02, (p_opt, p_other)
+    # small random perturbations inside the simplex lose too (the model, itself checked by Monte Carlo
+    # in test_coverage.py)
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        q = opt * np.exp(0.2 * rng.standard_normal(grid.shape))
+        assert term.coverage.probability(1, q / grid.integrate(q)) < -result.value
+
+
+def test_goal_density_files_carry_the_optimiser_status(tmp_path):
+    scenario = load_named_scenario('ch8_coverage')
+    path, summary = write_static_goal(scenario, tmp_path)
+    assert summary['success'] and summary['iterations'] < MAX_ITER
+    with np.load(path) as data:
+        assert bool(data['success']) and int(data['iterations']) == summary['iterations']
+        assert str(data['message']) == summary['message']
+    import json
+    assert json.loads((tmp_path / 'goal_density.json').read_text())['success'] is True
 
 
 def test_sgd_on_coverage_needs_and_uses_a_goal_density(tmp_path):

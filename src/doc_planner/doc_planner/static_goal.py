@@ -7,6 +7,12 @@ DOC plan — coverage, obstacles; the energy term vanishes with u = 0) over dens
 ∫℘ = 1 that are zero in obstacle cells. ℘ = softmax(θ)/cell_area over the free cells makes the
 constraints hold by construction; L-BFGS-B (scipy.optimize) minimises over θ with the analytic
 gradient dL/dθ_j = s_j (g_j − Σ_i s_i g_i)/A, s = softmax(θ), g = dL/d℘ of the cost terms.
+
+It runs to convergence (scipy's own criteria: projected gradient ≤ ``tol`` or relative decrease of
+L ≤ 2.2e-9): the iteration cap :data:`MAX_ITER` is far above what the seed's examples need, and the
+result carries scipy's ``success``/``message``/``nit`` to goal_density.json and .npz. 30 stored
+correction pairs instead of scipy's 10: the softmax makes low-mass cells weakly curved, and with 10
+the closed-form test problem stopped 3e-4 (relative) from the Gibbs density, with 30 at 7e-5.
 """
 from __future__ import annotations
 
@@ -22,6 +28,7 @@ from scipy.special import softmax
 from .problem import DOCProblem, lagrangian
 
 GOAL_DENSITY_ARRAYS = ('x', 'y', 'density')
+MAX_ITER = 5000   # a cap, not a budget: see the module docstring
 
 
 @dataclass(frozen=True)
@@ -37,8 +44,12 @@ class StaticGoal:
     message: str
     runtime_s: float
 
+    @property
+    def iterations(self) -> int:
+        return self.nit
 
-def static_goal_density(problem: DOCProblem, frame: int = -1, max_iter: int = 300,
+
+def static_goal_density(problem: DOCProblem, frame: int = -1, max_iter: int = MAX_ITER,
                         tol: float = 1e-9) -> StaticGoal:
     """Density minimising L(℘, 0) of ``problem.terms`` at ``frame`` (default the last, t = T_f).
 
@@ -64,12 +75,12 @@ def static_goal_density(problem: DOCProblem, frame: int = -1, max_iter: int = 30
     theta0 = np.zeros(int(free.sum()))
     initial = fun(theta0)[0]
     started = time.perf_counter()
-    res = minimize(fun, theta0, jac=True, method='L-BFGS-B', options={'maxiter': max_iter, 'gtol': tol})
+    res = minimize(fun, theta0, jac=True, method='L-BFGS-B', options={'maxiter': max_iter, 'gtol': tol, 'maxcor': 30})
     return StaticGoal(density(softmax(res.x)), float(res.fun), float(initial), k, int(res.nit), bool(res.success),
                       str(res.message), time.perf_counter() - started)
 
 
-def scenario_static_goal(scenario, max_iter: int = 300) -> tuple:
+def scenario_static_goal(scenario, max_iter: int = MAX_ITER) -> tuple:
     """(arrays in SI for :func:`save_goal_density`, summary) of a coverage scenario."""
     from .planning import build_problem, scale_scenario
     scaled = scale_scenario(scenario)
@@ -88,17 +99,25 @@ def write_static_goal(scenario, out_dir) -> tuple:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / 'goal_density.json').write_text(json.dumps(summary, indent=2) + '\n')
-    return save_goal_density(out / 'goal_density.npz', arrays), summary
+    return save_goal_density(out / 'goal_density.npz', arrays, summary), summary
 
 
 def describe(summary: dict) -> str:
+    state = 'converged' if summary['success'] else f'NOT converged ({summary["message"]})'
     return (f'static goal density (8.3): L(T_f) {summary["L_uniform"]:.4g} (uniform) -> '
-            f'{summary["L_final_frame"]:.4g}, {summary["iterations"]} iterations, {summary["runtime_s"]:.1f} s')
+            f'{summary["L_final_frame"]:.4g}, {summary["iterations"]} iterations, {state}, '
+            f'{summary["runtime_s"]:.1f} s')
 
 
-def save_goal_density(path, arrays: dict) -> Path:
+GOAL_DENSITY_STATUS = ('success', 'iterations', 'message')
+
+
+def save_goal_density(path, arrays: dict, summary: dict | None = None) -> Path:
+    """Write the arrays ``GOAL_DENSITY_ARRAYS`` (SI) and, from a :func:`scenario_static_goal`
+    ``summary``, the optimiser's status ``GOAL_DENSITY_STATUS`` (success, iterations, message)."""
     path = Path(path)
-    np.savez_compressed(path, **{k: np.asarray(arrays[k], float) for k in GOAL_DENSITY_ARRAYS})
+    status = {k: np.asarray(summary[k]) for k in GOAL_DENSITY_STATUS if k in (summary or {})}
+    np.savez_compressed(path, **{k: np.asarray(arrays[k], float) for k in GOAL_DENSITY_ARRAYS}, **status)
     return path
 
 
