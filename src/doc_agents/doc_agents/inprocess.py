@@ -5,7 +5,8 @@ What each node does, without the graph in between:
 * planner node — :func:`doc_planner.planning.solve_scenario` (only for ``doc``; baselines need no
   plan), its arrays handed over as the decoded ``/doc/plan`` and ``/doc/plan/velocity`` would be
   (same SI arrays; nothing is encoded);
-* launcher — for ``sgd``/``assignment`` on a scenario without ``goal`` (coverage), the static goal
+* launcher — for the goal-sample policies (``sgd``, ``assignment``, ``navfn``:
+  :data:`doc_msgs_py.policies.GOAL_POLICIES`) on a scenario without ``goal`` (coverage), the static goal
   density of :func:`doc_planner.static_goal.scenario_static_goal` (seed 8.3), as ``run`` writes it;
 * agent / agent_host nodes — :func:`doc_agents.swarm_setup.swarm_setup`, ``make_core`` per robot and,
   once the plan is there, ``set_plan(setup.plan_field(plan, velocity))`` (velocity only when the
@@ -30,6 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from doc_msgs_py.policies import policy_info
 from doc_msgs_py.scenario import Scenario
 from doc_planner.planning import solve_scenario
 from doc_planner.scoring import SwarmScorer
@@ -121,7 +123,7 @@ def run_scenario(scenario: Scenario, policy: str, *, agents: int | None = None, 
     """Run ``policy`` on ``scenario`` (``agents`` overrides the count; ``method`` the planner's).
 
     ``plan``: a :func:`make_plan` result to reuse (doc only; solved here if None). ``goal_density``:
-    a :func:`static_goal` result to reuse (sgd/assignment without a scenario goal; computed if None).
+    a :func:`static_goal` result to reuse (goal-sample policies without a scenario goal; computed if None).
     """
     s = dataclasses.replace(with_agents(scenario, agents), policy=policy)
     method = method or s.planner.method
@@ -129,9 +131,10 @@ def run_scenario(scenario: Scenario, policy: str, *, agents: int | None = None, 
         plan = make_plan(s, method)
     if policy != 'doc':
         plan = None
-    if policy in ('sgd', 'assignment') and s.goal is None and goal_density is None:
+    goal_samples = policy_info(policy).goal_samples
+    if goal_samples and s.goal is None and goal_density is None:
         goal_density = static_goal(s)
-    setup = swarm_setup(s, policy, goal_density=goal_density if policy in ('sgd', 'assignment') else None)
+    setup = swarm_setup(s, policy, goal_density=goal_density if goal_samples and s.goal is None else None)
     cores = [setup.make_core(i) for i in range(s.agents.count)]
     if plan is not None:
         velocity = plan.velocity if setup.config.feedforward else None
