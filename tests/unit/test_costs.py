@@ -153,3 +153,23 @@ def test_navigation_terms_and_problem_validation():
         DOCProblem(GRID, [0.0, 1.0], normalised(np.ones(GRID.shape)), [], max_speed=1.0)
     with pytest.raises(ValueError, match='increasing'):
         DOCProblem(GRID, [0.0, 0.0], g, [], max_speed=1.0)
+
+
+def test_zero_weights_stay_zero_in_the_scenario_problem():
+    """A weight of 0 in the scenario removes the term (no `or 1.0` default anywhere in planning)."""
+    import dataclasses
+    from doc_planner.planning import build_problem, solve_problem
+    from doc_planner.scenario_files import load_named_scenario
+    base = load_named_scenario('quickstart')
+    small = dataclasses.replace(base, nx=8, ny=8, time=dataclasses.replace(base.time, plan_dt=base.time.horizon / 3),
+                                planner=dataclasses.replace(base.planner, components=3, max_iter=1))
+    terms = {}
+    for w in (0.0, 5.0):
+        objective = dataclasses.replace(small.objective, formation_edge=2000.0,
+                                        weights={**small.objective.weights, 'formation': w, 'energy': 0.0})
+        s = dataclasses.replace(small, objective=objective)
+        problem = build_problem(s)
+        assert 'energy' not in {t.name for t in problem.terms}
+        terms[w] = solve_problem(s, problem, 'direct').terms
+    assert 'formation' not in terms[0.0] or terms[0.0]['formation'] == 0.0
+    assert terms[5.0]['formation'] > 0.0
