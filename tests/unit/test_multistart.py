@@ -8,7 +8,7 @@ from doc_msgs_py.scenario import parse_scenario
 from doc_planner import multistart as ms
 from doc_planner.grid import Grid
 from doc_planner.indirect import IndirectObjective, solve_indirect
-from doc_planner.planning import build_problem, default_starts, solve_problem
+from doc_planner.planning import build_problem, default_starts, iteration_budget, solve_problem
 from doc_planner.problem import total_cost
 
 
@@ -95,8 +95,10 @@ def test_multistart_beats_a_stalled_zero_start_and_names_the_winner():
     s = small_coverage()
     problem = build_problem(s)
     zero = solve_indirect(problem, basis_size=4, max_iter=30)
-    result = solve_problem(s, problem, 'indirect')
+    seen = []
+    result = solve_problem(s, problem, 'indirect', callback=lambda i, J: seen.append(i))
     starts = result.extra['starts']
+    assert seen == sorted(seen) and seen[-1] <= iteration_budget(s) == 30 + 2 * 10
     assert set(starts) == set(ms.START_NAMES)
     assert result.extra['start'] == min(starts, key=starts.get)
     assert result.J <= min(starts.values()) + 1e-12

@@ -104,6 +104,13 @@ def probe_iterations(scenario: Scenario) -> int:
     return int(given) if given else max(10, scenario.planner.max_iter // 5)
 
 
+def iteration_budget(scenario: Scenario) -> int:
+    """Most iterations :func:`solve_problem` runs with the default starts: max_iter + (n − 1)·probe
+    (e.g. for a progress bar's total)."""
+    n, max_iter = len(default_starts(scenario)), scenario.planner.max_iter
+    return max_iter if n == 1 else max_iter + (n - 1) * min(probe_iterations(scenario), max_iter)
+
+
 def _solver(scenario: Scenario, problem: DOCProblem, method: str):
     """(solve(start, max_iter, callback) -> PlanResult, how to continue from a result) for the method;
     ``start`` is a :func:`multistart.start_targets` entry (None: the method's default start)."""
