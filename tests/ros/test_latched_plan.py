@@ -56,3 +56,24 @@ def test_planner_failure_is_a_status_not_a_crash(tmp_path, processes, ros_node):
     assert spin_until(ros_node, lambda: any(s.level == 'error' for s in status), timeout=60), planner.log_tail()
     assert 'failed' in status[-1].message
     assert planner.poll() is None
+
+
+def test_a_plan_stopped_at_its_iteration_limit_is_a_warning(tmp_path, processes, ros_node):
+    """The planner solves (direct, max_iter = 1): its final status is still 'done' (the launcher waits
+    for it) but at level WARN, with stopped_at_iteration_limit = 1 and feasible = 1 (the published
+    frames are the FV propagation of the control); plan.json gives the reason."""
+    from tests.conftest import write_scenario
+    scenario = write_scenario(tmp_path, **{'grid.nx': 10, 'grid.ny': 10, 'time.horizon': 3.0, 'time.plan_dt': 1.0,
+                                           'planner.max_iter': 1, 'planner.method': 'direct', 'planner.components': 2})
+    status = []
+    ros_node.create_subscription(topics.PLANNER_STATUS.msg_type, topics.PLANNER_STATUS.name,
+                                 lambda m: status.append(codecs.decode_report(m)), topics.PLANNER_STATUS.qos)
+    planner = processes('planner', ros2_run_command('doc_planner', 'planner', ros_args=[
+        '-p', f'scenario:={scenario}', '-p', f'save_dir:={tmp_path / "out"}']))
+    assert spin_until(ros_node, lambda: any(s.message == 'done' for s in status), timeout=120), planner.log_tail()
+    done = [s for s in status if s.message == 'done'][-1]
+    assert done.level == 'warn'
+    assert done.values['stopped_at_iteration_limit'] == 1.0 and done.values['feasible'] == 1.0
+    summary = json.loads((tmp_path / 'out' / 'plan.json').read_text())
+    assert 'stopped at the iteration limit (1)' in summary['warnings']
+    assert summary['stopped_at_iteration_limit'] is True and len(summary['fv_mismatch']) == 3

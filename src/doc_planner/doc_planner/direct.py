@@ -26,11 +26,17 @@ Reading of (6.5) used here (DESIGN §3):
   cells that hold agents. SLSQP iterates can be infeasible (e.g. at the iteration limit): the best
   iterate with every c ≥ −0.01 (|u| ≤ 1.01 v_max in cells with mass ≥ 5e-5) is returned, with
   success=False if that is not the last one.
-* Published plan (:func:`track_frames`): the GMM frames satisfy (6.4) only approximately (the
-  continuity flow uses ℘̄ on faces, (6.4) first-order upwind with its numerical diffusion: 0.15–0.36
-  L1 per interval on ch7_currents), so what is returned is the FV propagation from ℘0 of the
-  control steering toward each GMM frame from the density reached, saturated at v_max. Its frames
-  are exactly what its control produces; J is evaluated on them, the GMM frames' J is ``J_gmm``.
+* Published plan (:func:`track_frames`): the GMM frames satisfy (6.4) only approximately — the
+  first-order upwind scheme adds numerical diffusion a GMM frame does not have (ch7_currents: one
+  interval of (6.4) from a GMM frame under its flow lands within 0.1 km of the next frame's mean
+  but with 0.2–0.6 km² more variance; L1 0.09–0.40 per interval, README) — so what is returned
+  is the FV propagation from ℘0 of the control steering toward each GMM frame from the density
+  reached, saturated at v_max. Its frames are exactly what its control produces; J is evaluated
+  on them, the GMM frames' J is ``J_gmm``.
+* ``fv_penalty`` w (default 0) adds w Σ_k ∫(FV(℘_k, u_k) − ℘_{k+1})² to the SQP's J (gradient by
+  the discrete adjoint of (6.4)). Measured on ch7_currents (40 iterations): w = 1e3 and 1e4 lower
+  the largest L1 between GMM and published frames from 0.43 to 0.36 and 0.25 and raise the published J from 8509 to
+  8527 and 9574 — it cannot remove the smearing, so it is off.
 * Cost: J = Σ_k Δt_k L(℘_k, u_{k−1}) (problem.total_cost) + Σ_k Δt_k w_S S(μ_k) for a
   :class:`FormationTerm` (7.6). Gradients are analytic: the GMM Jacobian, the renormalisation and
   the adjoint of the Laplacian solve (tests compare them with finite differences).
@@ -572,8 +578,9 @@ def track_frames(problem: DOCProblem, flow: ContinuityFlow, frames: np.ndarray) 
     to the optimiser's frame ℘_{k+1}, saturated at v_max; ℘^fv_{k+1} = FV(℘^fv_k, u_k) with the
     control-independent substeps of :meth:`DOCProblem.fv_substeps` (the indirect method's). The
     frames are thus exactly what their control produces. Recovering u from ℘^fv_k rather than from
-    ℘_k keeps the first-order upwind smearing of (6.4) from accumulating: from ℘0 under the flows of
-    the frames themselves, ch7_currents ended 15 bits from g instead of 0.9 (README).
+    ℘_k keeps the first-order upwind smearing of (6.4) from accumulating: propagated from ℘0 under
+    the flows between the GMM frames themselves, ch7_currents ended 18.4 bits from g instead of 0.60
+    (200 iterations; README).
 
     Returns (density (K+1, ny, nx), control (K, 2, ny, nx), fv_mismatch (K,) = Σ|℘^fv_{k+1} − ℘_{k+1}|·A).
     """
