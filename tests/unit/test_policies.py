@@ -1,9 +1,13 @@
 """The one policy registry: every place that lists or branches on policies reads it."""
 import argparse
+import ast
+from pathlib import Path
 
 import pytest
 
 from doc_msgs_py.policies import GOAL_POLICIES, POLICIES, REGISTRY, STATIC_POLICIES, policy_info
+
+SRC = Path(__file__).resolve().parents[2] / 'src'
 
 
 def test_registry_properties():
@@ -35,3 +39,20 @@ def test_cli_choices_come_from_the_registry():
     assert tuple(action.choices) == POLICIES
     compare = sub.choices['compare']
     assert next(a for a in compare._actions if a.dest == 'policies').default == ','.join(POLICIES)
+
+
+def test_no_other_tuple_of_policy_names_in_the_sources():
+    """A literal tuple/list holding three or more policy names outside policies.py is a second registry."""
+    names = set(POLICIES)
+    offenders = []
+    for path in SRC.rglob('*.py'):
+        if path.name == 'policies.py':
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, (ast.Tuple, ast.List, ast.Set)):
+                values = [e.value for e in node.elts if isinstance(e, ast.Constant)]
+                if sum(v in names for v in values) >= 3:
+                    offenders.append(f'{path.relative_to(SRC)}:{node.lineno}')
+    assert offenders == []
+    from doc_msgs_py import scenario
+    assert scenario.POLICIES is POLICIES
