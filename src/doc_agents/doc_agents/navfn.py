@@ -41,7 +41,8 @@ class NavigationField:
     ``bounds`` (x_min, x_max, y_min, y_max), ``cells`` (nx, ny), ``obstacles`` as for
     :func:`doc_planner.obstacles.obstacle_distance`. Fields of the goals handed to
     :meth:`register` are computed on first use and cached; :meth:`stacked` gathers those of several
-    robots into one array for the vectorised per-step evaluation (:meth:`sample`).
+    robots into one array for the vectorised per-step evaluation (:meth:`sample`). Deterministic:
+every process computes the same fields and costs from the same goals.
     """
 
     def __init__(self, bounds, cells: tuple, obstacles=()):
@@ -82,8 +83,9 @@ class NavigationField:
         """Remember ``goal`` (2,) under ``key`` (the robot id); its field is computed when first used."""
         self._goals[key] = np.asarray(goal, float).reshape(2)
 
-    def _field(self, key) -> np.ndarray:
-        """(3, ny, nx): D and its upwind gradient (∂x, ∂y) for the goal registered as ``key``."""
+    def field(self, key) -> np.ndarray:
+        """(3, ny, nx): D and its upwind gradient (∂x, ∂y) for the goal registered as ``key``
+        (computed on the first call: an agent calls it at set-up, not in its first step)."""
         if key not in self._fields:
             d = self.distance_fields(self._goals[key][None])[0]
             gx, gy = upwind_gradient(d, self.dx, self.dy)
@@ -94,7 +96,7 @@ class NavigationField:
         """(len(keys), 3, ny, nx) fields of ``keys``, cached per key tuple (a host's robots)."""
         keys = tuple(int(k) for k in keys)
         if keys not in self._stacks:
-            self._stacks[keys] = np.stack([self._field(k) for k in keys])
+            self._stacks[keys] = np.stack([self.field(k) for k in keys])
         return self._stacks[keys]
 
     def sample(self, stack: np.ndarray, points) -> tuple:

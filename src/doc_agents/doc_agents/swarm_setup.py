@@ -46,6 +46,8 @@ class SwarmSetup:
         if not 0 <= robot_id < self.baseline.initial_poses.shape[0]:
             raise ValueError(f'robot_id {robot_id} outside 0..{self.baseline.initial_poses.shape[0] - 1}')
         goal = None if self.baseline.goals is None else self.baseline.goals[robot_id]
+        if self.baseline.navigation is not None:
+            self.baseline.navigation.field(robot_id)       # its goal's distance field, once, at set-up
         return AgentCore(robot_id, self.config, self.baseline.initial_poses[robot_id], plan=plan,
                          obstacles=self.obstacles, goal=goal, moving=self.baseline.moving,
                          rng=seeded_rng(self.scenario.seed, f'agent/{robot_id}'), drift=self.drift(),
