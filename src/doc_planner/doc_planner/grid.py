@@ -11,6 +11,8 @@ import numpy as np
 
 from .obstacles import obstacle_distance
 
+EDGE_TOLERANCE = 1e-9     # of a cell: a centre this close to an obstacle's boundary is on it
+
 
 @dataclass(frozen=True)
 class Grid:
@@ -61,8 +63,12 @@ class Grid:
         return rho.reshape(self.shape)
 
     def obstacle_mask(self) -> np.ndarray:
-        """True for cells whose centre lies inside an obstacle, (ny, nx)."""
-        return self.obstacle_distance() <= 0.0
+        """True for cells whose centre lies inside an obstacle or on its boundary, (ny, nx).
+
+        "On" within round-off (1e-9 of a cell): a centre on an edge computed 1.8e-15 outside once
+        counted as free with U_rep (5.3) at its floor, and any robot kernel passing it cost
+        thousands in J (ch7_currents, cell (14.0, 9.43) km)."""
+        return self.obstacle_distance() <= EDGE_TOLERANCE * min(self.dx, self.dy)
 
     def integrate(self, field_values: np.ndarray) -> np.ndarray:
         """∫ f dx over W by the midpoint rule; the last two axes are (ny, nx)."""
