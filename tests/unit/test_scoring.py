@@ -105,3 +105,23 @@ def test_no_trapped_metric_without_a_goal_density():
     scorer = SwarmScorer(load_named_scenario('ch8_coverage'))
     scorer.history_xy.append(np.array([[1000.0, 1000.0]]))
     assert scorer.trapped_summary() == {'robots_trapped': None, 'robots_trapped_fraction': None}
+
+
+def test_coverage_is_reported_when_its_cost_weight_is_zero():
+    """P_s (8.14) is what the sensors achieve, whatever the planner weighed it with: the same sensors
+    score the same coverage with weights.coverage 1 and 0 (it was recovered as cost / weight: 0 / 0)."""
+    import dataclasses
+    base = load_named_scenario('ch8_coverage')
+    unweighted = dataclasses.replace(base, objective=dataclasses.replace(
+        base.objective, weights=dict(base.objective.weights, coverage=0.0)))
+    rng = np.random.default_rng(0)
+    near_targets = rng.normal([2500.0, 3000.0], 800.0, (100, 2))     # where the targets start (km 2-3, 2-4)
+    far = rng.normal([14000.0, 14000.0], 300.0, (100, 2))
+    values = {}
+    for name, scenario in (('weighted', base), ('unweighted', unweighted)):
+        for where, xy in (('near', near_targets), ('far', far)):
+            scorer = SwarmScorer(scenario)
+            values[name, where] = scorer.tick(0.0, xy, np.zeros_like(xy))['coverage']
+            assert scorer.coverage_mean() == values[name, where]
+    assert values['weighted', 'near'] == pytest.approx(values['unweighted', 'near'], rel=1e-12)
+    assert values['weighted', 'near'] > 0.3 and values['weighted', 'far'] < 0.05

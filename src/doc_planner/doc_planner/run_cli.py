@@ -10,6 +10,7 @@ from __future__ import annotations
 import copy
 import json
 import os
+import math
 import signal
 import sys
 import time
@@ -219,9 +220,7 @@ class Launcher:
         next_line = [0.1]
 
         def live() -> str:
-            v = self.watcher.latest
-            return (f'KL {v.get("kl_goal", float("nan")):.3g}  cov {v.get("coverage", float("nan")):.3g}  '
-                    f'agents {int(v.get("agents_heard", 0))}')
+            return progress_fields(self.watcher.latest)
 
         def tick():
             if bar is not None:
@@ -243,6 +242,14 @@ class Launcher:
             self.recorder.close()
         if self.watcher is not None:
             self.watcher.close()
+
+
+def progress_fields(scores: dict) -> str:
+    """The live part of the progress line: only the scores this run has (no "cov nan" on navigation)."""
+    shown = [('KL', 'kl_goal', '.3g'), ('cov', 'coverage', '.3g'), ('J', 'cost_J', '.4g'),
+             ('trapped', 'robots_trapped', '.0f'), ('agents', 'agents_heard', '.0f')]
+    return '  '.join(f'{label} {scores[key]:{fmt}}' for label, key, fmt in shown
+                     if isinstance(scores.get(key), (int, float)) and math.isfinite(scores[key]))
 
 
 def print_score_table(report: dict) -> None:

@@ -64,6 +64,7 @@ class SwarmScorer:
     history_t: list = field(default_factory=list)
     history_xy: list = field(default_factory=list)
     frame_lagrangian: dict = field(default_factory=dict)   # plan frame k → (L, per-term dict)
+    frame_coverage: dict = field(default_factory=dict)     # plan frame k → P_s(t_k) (8.14), coverage only
     kl_goal: list = field(default_factory=list)
     kl_plan: list = field(default_factory=list)
     violations: int = 0
@@ -138,9 +139,9 @@ class SwarmScorer:
             L_k, per_term, _, _ = lagrangian(self.problem.terms, k, p, u)
             self.frame_lagrangian[k] = (L_k, per_term)
             out['lagrangian'] = L_k
-            if 'coverage' in per_term:
-                out['coverage'] = -per_term['coverage'] / next(t.weight for t in self.problem.terms
-                                                               if t.name == 'coverage')
+            sensing = next((t for t in self.problem.terms if t.name == 'coverage'), None)
+            if sensing is not None:         # P_s (8.14) itself: its cost term may carry weight 0
+                out['coverage'] = self.frame_coverage[k] = float(sensing.coverage.probability(k, p))
         out['cost_J'] = self.running_cost()[0]
         return out
 
@@ -150,6 +151,10 @@ class SwarmScorer:
         k = int(np.argmin(np.abs(times - t)))
         tick = self.scenario.time.tick / self.T
         return k if abs(times[k] - t) < 0.5 * tick and k not in self.frame_lagrangian else None
+
+    def coverage_mean(self):
+        """Mean P_s (8.14) of ℘̂ over the scored plan frames, or None (navigation, or no frame yet)."""
+        return float(np.mean(list(self.frame_coverage.values()))) if self.frame_coverage else None
 
     def running_cost(self) -> tuple:
         """J = Σ_{k≥1 scored} dt_k L(t_k) (the planner's right-end rule) and its per-term split."""
