@@ -1,4 +1,4 @@
-"""plan.npz / plan.json (DESIGN §7) and their conversion to the on-wire DensityPlan (SI)."""
+"""plan.npz / plan.json (README, `doc-swarm plan`) and their conversion to the on-wire DensityPlan (SI)."""
 from __future__ import annotations
 
 import json
@@ -19,8 +19,8 @@ def plan_diagnostics(problem, result, max_iter: int) -> dict:
     ``fv_residual``: Σ|FV(℘_k, u_k) − ℘_{k+1}|·A per interval of the published frames under their own
     control (problem.fv_residual, the scheme (6.4)); ``feasible``: every interval ≤ FEASIBILITY_L1 and
     |u| ≤ v_max. ``fv_mismatch``: per interval, the L1 between the optimiser's own frame and the
-    published one (direct: GMM frame vs its FV propagation; indirect: 0, its frames are the
-    propagation). ``stopped_at_iteration_limit``: iterations ≥ max_iter. ``warnings``: one line each.
+    published one (direct: its GMM frame vs the FV-propagated frame published; indirect: 0, its
+    frames are the propagation). ``stopped_at_iteration_limit``: iterations ≥ max_iter. ``warnings``: one line each.
     """
     from .problem import fv_residual
     residual = fv_residual(problem, result.density, result.velocity)
