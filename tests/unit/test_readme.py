@@ -4,6 +4,7 @@ from pathlib import Path
 
 import yaml
 
+from doc_msgs_py.policies import policy_table_markdown
 from doc_msgs_py.scenario import parse_scenario
 from doc_msgs_py.scenario_schema import schema_table_markdown
 from doc_msgs_py.topics import topic_table_markdown
@@ -26,3 +27,7 @@ def test_readme_minimal_scenario_is_valid_short_and_uses_the_control_defaults():
     assert 'control' not in data
     s = parse_scenario(data)
     assert s.control.law == 'doc' and s.control.feedforward
+
+
+def test_readme_policy_table_matches_registry():
+    assert policy_table_markdown() in README

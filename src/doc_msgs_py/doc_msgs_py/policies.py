@@ -61,3 +61,14 @@ def policy_info(name: str) -> Policy:
         return REGISTRY[name]
     except (KeyError, TypeError):
         raise ValueError(f'policy must be one of {POLICIES}, got {name!r}') from None
+
+
+def policy_table_markdown() -> str:
+    """The README's table of policies (a test keeps the two identical)."""
+    yes_no = lambda flag: 'yes' if flag else 'no'   # noqa: E731
+    global_note = "yes: every robot's start (goal assignment)"
+    lines = ['| policy | what the robots do | moves | uses the planner | global information |', '|---|---|---|---|---|']
+    for p in _REGISTRY:
+        lines.append(f'| `{p.name}` | {p.description} | {yes_no(p.moves)} | {yes_no(p.planned)} | '
+                     f'{global_note if p.global_information else "no"} |')
+    return '\n'.join(lines)
