@@ -75,7 +75,7 @@ def coverage():
 @pytest.mark.parametrize('frame', [0, 3])
 def test_ps_agrees_with_monte_carlo_of_sensors_and_tracks(coverage, name, frame):
     p = _densities()[name]
-    mc, se = _monte_carlo(p, coverage.segment_start(frame), np.random.default_rng(100 + frame))
+    mc, se = _monte_carlo(p, SPEED * TIMES[frame], np.random.default_rng(100 + frame))
     assert se < 0.003
     assert abs(coverage.probability(frame, p) - mc) < 0.02
 
@@ -175,20 +175,23 @@ def _ch8_density(kind, blob):
     return f / CH8_GRID.integrate(f)
 
 
-@pytest.mark.parametrize('example, kind, r, frame', [
-    ('first', 'uniform', 0.34, 0), ('first', 'uniform', 0.55, 0), ('first', 'uniform', 0.8, 0),
-    ('first', 'blob', 0.55, 5), ('second', 'uniform', 0.34, 0), ('second', 'uniform', 0.55, 0),
-    ('second', 'blob', 0.34, 0), ('second', 'blob', 0.55, 8)])
-def test_ps_of_the_paper_examples_agrees_with_monte_carlo_at_several_ranges(example, kind, r, frame):
+@pytest.mark.parametrize('example, kind, r, frame, swarm', [
+    ('first', 'uniform', 0.34, 0, None), ('first', 'uniform', 0.55, 0, None), ('first', 'uniform', 0.8, 0, None),
+    ('first', 'blob', 0.55, 5, None), ('second', 'uniform', 0.34, 0, None), ('second', 'uniform', 0.55, 0, None),
+    ('second', 'blob', 0.34, 0, None), ('second', 'blob', 0.55, 8, None), ('first', 'blob', 0.8, 0, (5, 1))])
+def test_ps_of_the_paper_examples_agrees_with_monte_carlo_at_several_ranges(example, kind, r, frame, swarm):
     """P_s (8.14) of both seed 8.3 examples at r = 0.34-0.8 km (the README's inferred ranges and one
     beyond), uniform and clustered sensors, whole track and the part remaining at t_5 / t_8, against
     a Monte Carlo of sensors and tracks: within 4 standard errors + 0.004 (the quadrature's < 2e-4
-    and the cell-averaged density). The cases span P_s ≈ 0.1-0.9, so a P_s that ignored r, N, k or
-    the window would miss most of them."""
+    and the cell-averaged density). The cases span P_s ≈ 0.24-0.92, so a P_s that ignored r, N, k or
+    the window would miss most of them; the last, 5 sensors of which 1 must see the track, is
+    where the binomial (8.12) and its Poisson limit (8.14) differ by 0.037 (3× the tolerance)."""
     target, headings, n, k, blob = CH8[example]
+    n, k = swarm or (n, k)
     p = _ch8_density(kind, blob)
     cov = TrackCoverage(CH8_GRID, np.arange(16.0), target, headings, 0.2, r, n, k)
-    mc, se = _monte_carlo(p, cov.segment_start(frame), np.random.default_rng(int(100 * r) + frame), n_trials=40000,
+    s0 = 0.2 * frame                                   # km of track already travelled at t_frame (h)
+    mc, se = _monte_carlo(p, s0, np.random.default_rng(int(100 * r) + frame), n_trials=40000,
                           grid=CH8_GRID, target=target, headings=headings, track_length=3.0, r=r, n_sensors=n, k=k)
     assert se < 0.0026
     assert abs(cov.probability(frame, p) - mc) < 4 * se + 0.004, (cov.probability(frame, p), mc, se)
