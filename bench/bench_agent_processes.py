@@ -69,7 +69,7 @@ def run_case(n: int, per_process: int, ticks: int, scratch: Path, domain: int) -
     started = [procs.start_process('planner', procs.ros2_run_command('doc_planner', 'planner', ros_args=[
         '-p', f'plan_file:={scratch / "plan.npz"}']), env, scratch / 'logs')]
     agents = [procs.start_process(name, cmd, env, scratch / 'logs')
-              for name, cmd in agent_commands(path, n, per_process)]
+              for name, cmd in agent_commands(path, range(n), per_process)]
     started += agents
     rclpy.init()
     node = rclpy.create_node('bench_watch')

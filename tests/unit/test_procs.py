@@ -16,3 +16,12 @@ def test_explicit_counts_and_bad_values():
     for bad in ('0', '-3', 'many', '2.5'):
         with pytest.raises(ValueError, match="'auto' or an integer >= 1"):
             robots_per_process(bad, 24, 2)
+
+
+def test_robot_range_is_inclusive_and_checked():
+    from doc_planner.procs import robot_range
+    assert robot_range(None, 24) == range(24)
+    assert robot_range('250:499', 500) == range(250, 500) and robot_range('0:0', 1) == range(1)
+    for bad in ('5:30', '3:2', '-1:4', 'a:b', '7'):
+        with pytest.raises(ValueError, match='--robots'):
+            robot_range(bad, 24)

@@ -22,15 +22,18 @@ def default_domain_id(seed: int | None = None) -> int:
     return lo + ((os.getpid() if seed is None else seed) % (hi - lo + 1))
 
 
-def isolated_ros_env(domain_id: int, scratch: Path, base: dict | None = None, own_home: bool = True) -> dict:
+def isolated_ros_env(domain_id: int, scratch: Path, base: dict | None = None, own_home: bool = True,
+                     discovery: str = 'LOCALHOST') -> dict:
     """Environment for nodes that must not talk to anything else on the machine or network.
 
     ROS logs go to ``scratch/ros_log``; with ``own_home`` (tests) HOME becomes ``scratch/home`` too.
+    ``discovery`` is ROS_AUTOMATIC_DISCOVERY_RANGE: LOCALHOST, or SUBNET for a swarm split across
+    machines (README "Several machines").
     """
     env = dict(os.environ if base is None else base)
     scratch = Path(scratch)
     (scratch / 'ros_log').mkdir(parents=True, exist_ok=True)
-    env.update(ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+    env.update(ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE=discovery,
                ROS_LOG_DIR=str(scratch / 'ros_log'), PYTHONUNBUFFERED='1')
     if own_home:
         (scratch / 'home').mkdir(parents=True, exist_ok=True)
@@ -53,6 +56,20 @@ def robots_per_process(value: str, count: int, cores: int | None = None) -> int:
     if k < 1:
         raise ValueError(f"--agents-per-process must be 'auto' or an integer >= 1, got {value!r}")
     return k
+
+
+def robot_range(text: str | None, count: int) -> range:
+    """``--robots FIRST:LAST`` (both included, as in 250:499) → the robot ids this launcher starts;
+    None → every robot 0..count−1."""
+    if text is None:
+        return range(count)
+    try:
+        first, last = (int(v) for v in text.split(':'))
+    except ValueError:
+        raise ValueError(f'--robots must be FIRST:LAST (integers, both included), got {text!r}') from None
+    if not 0 <= first <= last < count:
+        raise ValueError(f'--robots {text}: must satisfy 0 <= FIRST <= LAST < {count} (agents.count)')
+    return range(first, last + 1)
 
 
 def resolve_executable(package: str, executable: str) -> Path:

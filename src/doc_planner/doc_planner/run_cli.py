@@ -48,12 +48,13 @@ def resolved_scenario(args):
     return raw, parse_scenario(raw, source=str(path))
 
 
-def agent_commands(scenario_file: Path, count: int, per_process: int, goal_density: Path | None = None) -> list:
-    """(name, command) per agent process: one node each, or `agent_host` with k nodes."""
+def agent_commands(scenario_file: Path, robots: range, per_process: int, goal_density: Path | None = None) -> list:
+    """(name, command) per agent process for the robot ids ``robots``: one node each, or `agent_host`
+    with k nodes."""
     common = ['-p', f'scenario:={scenario_file}', *(['-p', f'goal_density:={goal_density}'] if goal_density else [])]
     commands = []
-    for first in range(0, count, per_process):
-        k = min(per_process, count - first)
+    for first in range(robots.start, robots.stop, per_process):
+        k = min(per_process, robots.stop - first)
         if k == 1:
             cmd = procs.ros2_run_command('doc_agents', 'agent', ros_args=[
                 '-r', f'__ns:=/robot_{first}', '-p', f'robot_id:={first}', *common])
@@ -68,7 +69,7 @@ def agent_commands(scenario_file: Path, count: int, per_process: int, goal_densi
 class Watcher:
     """The launcher's own rclpy node: planner status, clock and scores."""
 
-    def __init__(self):
+    def __init__(self, name: str = 'doc_swarm_launcher'):
         import rclpy
         from doc_msgs_py import topics
         from doc_msgs_py.codecs import DecodeError, decode_clock, decode_report
@@ -76,7 +77,7 @@ class Watcher:
         # No rclpy signal handlers: cmd_run's own turn SIGINT / SIGTERM into KeyboardInterrupt, which
         # stops every node; rclpy's would shut the context down and end the run in a traceback.
         rclpy.init(signal_handler_options=rclpy.SignalHandlerOptions.NO)
-        self.node = rclpy.create_node('doc_swarm_launcher')
+        self.node = rclpy.create_node(name)
         self.status = None
         self.clock = 0.0
         self.score = None
@@ -116,15 +117,26 @@ class Watcher:
 
 
 class Launcher:
-    def __init__(self, args, raw: dict, scenario):
+    """Starts and watches one run's processes. ``agents_only`` (`doc-swarm agents`): only the agent
+    processes of ``args.robots``, against a graph another launcher runs on the same domain."""
+
+    def __init__(self, args, raw: dict, scenario, agents_only: bool = False):
         self.args = args
         self.scenario = scenario
+        self.agents_only = agents_only
+        self.robots = procs.robot_range(args.robots, scenario.agents.count)
         self.out = Path(args.out).resolve()
         self.out.mkdir(parents=True, exist_ok=True)
         self.scenario_file = self.out / 'scenario.yaml'
         self.scenario_file.write_text(yaml.safe_dump(raw, sort_keys=False))
-        domain = args.domain_id if args.domain_id is not None else procs.default_domain_id()
-        self.env = procs.isolated_ros_env(domain, self.out / 'logs', own_home=False)
+        domain = args.domain_id
+        if domain is None and agents_only:
+            if 'ROS_DOMAIN_ID' not in os.environ:
+                raise ValueError('needs --domain-id: the run\'s ROS_DOMAIN_ID, printed by `doc-swarm run`')
+            domain = int(os.environ['ROS_DOMAIN_ID'])
+        if domain is None:
+            domain = procs.default_domain_id()
+        self.env = procs.isolated_ros_env(domain, self.out / 'logs', own_home=False, discovery=args.discovery.upper())
         os.environ.update({k: self.env[k] for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_LOG_DIR')})
         self.logs = self.out / 'logs'
         self.procs: list = []
@@ -159,9 +171,13 @@ class Launcher:
     def run(self) -> dict:
         s, args = self.scenario, self.args
         method = s.planner.method
-        print(f'{s.name}: {s.agents.count} agents, policy {s.policy}, ROS_DOMAIN_ID={self.env["ROS_DOMAIN_ID"]}, '
-              f'output {self.out}', flush=True)
-        self.watcher = Watcher()
+        share = '' if len(self.robots) == s.agents.count else \
+            f' (this launcher: robots {self.robots.start}..{self.robots.stop - 1})'
+        print(f'{s.name}: {s.agents.count} agents{share}, policy {s.policy}, '
+              f'ROS_DOMAIN_ID={self.env["ROS_DOMAIN_ID"]}, output {self.out}', flush=True)
+        self.watcher = Watcher('doc_swarm_agents_launcher' if self.agents_only else 'doc_swarm_launcher')
+        if self.agents_only:
+            return self.run_agents()
         if args.record:
             from .recorder import McapRecorder
             self.recorder = McapRecorder(self.watcher.node, self.out / 'run.mcap', include_gossip=args.record_gossip)
@@ -189,10 +205,7 @@ class Launcher:
             *p('scenario', self.scenario_file), *p('expected_agents', s.agents.count), *p('wait_for_monitor', 'true'),
             *p('start_timeout', float(args.start_timeout))]))
         goal_density = self.static_goal() if policy_info(s.policy).goal_samples and s.goal is None else None
-        for name, command in agent_commands(self.scenario_file, s.agents.count, args.agents_per_process, goal_density):
-            self.start(name, command)
-        print(f'started {s.agents.count} agents in {len(self.procs) - len(self.core)} processes; '
-              f'waiting for them to report ...', flush=True)
+        self.start_agents(goal_density)
         self.wait(lambda: self.watcher.clock > 0, args.start_timeout, 'every agent to report (first tick)')
         started = time.monotonic()
         self._progress(lambda: self.watcher.final is not None, s.time.horizon, args.run_timeout)
@@ -201,6 +214,22 @@ class Launcher:
         report['agent_processes_lost'] = self.lost_agents
         (self.out / 'report.json').write_text(json.dumps(report, indent=2, sort_keys=True) + '\n')
         return report
+
+    def start_agents(self, goal_density: Path | None) -> None:
+        for name, command in agent_commands(self.scenario_file, self.robots, self.args.agents_per_process,
+                                            goal_density):
+            self.start(name, command)
+        print(f'started {len(self.robots)} agents in {len(self.procs) - len(self.core)} processes; '
+              f'waiting for them to report ...', flush=True)
+
+    def run_agents(self) -> dict:
+        """`doc-swarm agents`: this share of the swarm until the run's monitor reports its final score."""
+        s, args = self.scenario, self.args
+        goal_density = self.static_goal() if policy_info(s.policy).goal_samples and s.goal is None else None
+        self.start_agents(goal_density)
+        self.wait(lambda: self.watcher.clock > 0, args.start_timeout, 'the run\'s first tick (its sim_clock)')
+        self._progress(lambda: self.watcher.final is not None, s.time.horizon, args.run_timeout)
+        return dict(self.watcher.final.values)
 
     def static_goal(self) -> Path:
         """Goal density of the goal-sample baselines on a coverage scenario (seed 8.3), computed once
@@ -271,13 +300,14 @@ def _interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
-def cmd_run(args) -> int:
+def cmd_run(args, agents_only: bool = False) -> int:
+    command = 'agents' if agents_only else 'run'
     raw, scenario = resolved_scenario(args)        # ScenarioError → exit 2 before anything starts
-    launcher = Launcher(args, raw, scenario)
     try:
         args.agents_per_process = procs.robots_per_process(args.agents_per_process, scenario.agents.count)
+        launcher = Launcher(args, raw, scenario, agents_only)
     except ValueError as exc:
-        print(f'doc-swarm run: {exc}', file=sys.stderr)
+        print(f'doc-swarm {command}: {exc}', file=sys.stderr)
         return 2
     # Also when SIGINT arrives ignored (a background job of a script): Python then installs no
     # KeyboardInterrupt of its own, and an interrupt must still stop every node.
@@ -285,15 +315,19 @@ def cmd_run(args) -> int:
     try:
         report = launcher.run()
     except RunFailed as exc:
-        print(f'doc-swarm run: {exc}', file=sys.stderr)
+        print(f'doc-swarm {command}: {exc}', file=sys.stderr)
         return 1
     except KeyboardInterrupt:
-        print('doc-swarm run: interrupted, stopping every node', file=sys.stderr)
+        print(f'doc-swarm {command}: interrupted, stopping every node', file=sys.stderr)
         return 130
     finally:
         launcher.stop()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+    if agents_only:
+        print(f'{scenario.name}: the run finished; robots {launcher.robots.start}..{launcher.robots.stop - 1} '
+              f'stopped (its report is written by the launcher that runs the monitor)')
+        return 0
     from .report_plots import render_run_plots
     pngs = render_run_plots(launcher.out)
     print(f'{scenario.name}: run complete, report {launcher.out / "report.json"}')
@@ -303,9 +337,13 @@ def cmd_run(args) -> int:
     return 0
 
 
-def add_parser(sub) -> None:
-    p = sub.add_parser('run', help='run a scenario with real nodes (planner, monitor, sim_clock, agents)')
+def _add_options(p) -> None:
+    """Options of `run` and `agents`: both launchers of a split swarm must agree on the scenario ones."""
     p.add_argument('scenario')
+    p.add_argument('--robots', metavar='FIRST:LAST',
+                   help='start only these robots (both included); the rest by `doc-swarm agents` elsewhere')
+    p.add_argument('--discovery', choices=('localhost', 'subnet'), default='localhost',
+                   help='ROS_AUTOMATIC_DISCOVERY_RANGE: subnet for a swarm split across machines')
     p.add_argument('--agents', type=int, help='override agents.count')
     p.add_argument('--policy', choices=POLICIES, help='; '.join(f'{n}: {policy_info(n).description}' for n in POLICIES))
     p.add_argument('--method', choices=('indirect', 'direct'))
@@ -321,4 +359,12 @@ def add_parser(sub) -> None:
     p.add_argument('--start-timeout', type=float, default=300.0,
                    help='wall s to wait for all agents (the sim_clock and the monitor wait as long)')
     p.add_argument('--run-timeout', type=float, default=7200.0, help='wall s for the whole horizon')
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser('run', help='run a scenario with real nodes (planner, monitor, sim_clock, agents)')
+    _add_options(p)
     p.set_defaults(func=cmd_run)
+    p = sub.add_parser('agents', help="start a share of a swarm's agent nodes against a run launched elsewhere")
+    _add_options(p)
+    p.set_defaults(func=lambda args: cmd_run(args, agents_only=True))
