@@ -1,8 +1,8 @@
 # Seed ch. 8.3, first example, Figs 8.2-8.7, Table 8.1: N = 100 unicycle sensors in an obstacle-free
 # 16 x 16 km ROI maximise the probability of track detection P_s (8.14) with k = 2 over 15 h, cost
-# (8.15) with the sensing term entering as -w_s*P_s (DESIGN §3: Table 8.1's J is negative).
+# (8.15) with the sensing term entering as -w_s*P_s (README, the choices table: Table 8.1's J is negative).
 # The initial sensor density is only in Fig 8.2(a): chosen below. The sensor range r is not in the
-# seed: 0.55 km is inferred (DESIGN §8: 100 uniform sensors then detect ~49 % of 3 km tracks with
+# seed: 0.55 km is inferred (README, "The paper's tables": 100 uniform sensors then detect ~49 % of 3 km tracks with
 # k = 2, consistent with Table 8.1's uniform 488/1000).
 # Every number says where it comes from: "seed <section/figure/equation>" or "chosen: <reason>".
 name: ch8_coverage
@@ -30,7 +30,7 @@ objective:
   weights: {coverage: 1.0, obstacle: 0.0, energy: 0.1}   # seed 8.3: w_s = 1, w_r = 0 (no obstacles), w_e = 0.1
   coverage:
     k: 2                                      # seed 8.3: k = 2 detections per track
-    sensor_range: 0.55                        # inferred, not in the seed (DESIGN §8): r = 0.55 km
+    sensor_range: 0.55                        # inferred, not in the seed (README, "The paper's tables"): r = 0.55 km
     target:                                   # seed (8.18): two Gaussians, Sigma = I2
       gmm:
         - {weight: 0.5, mean: [2.0, 2.0], cov: [[1.0, 0.0], [0.0, 1.0]]}   # seed (8.18): mu_1 = [2 2] km; weight 0.5 chosen: (8.18) sums two unit-mass Gaussians, halved to normalise

@@ -1,10 +1,10 @@
 # Seed ch. 8.3, second example, Figs 8.8-8.15, Table 8.2: N = 250 unicycle sensors in a 16 x 16 km
 # ROI with obstacles maximise the probability of track detection P_s (8.14) with k = 3 over 15 h,
-# cost (8.15) with the sensing term entering as -w_s*P_s (DESIGN §3: Table 8.2's DOC J is negative).
+# cost (8.15) with the sensing term entering as -w_s*P_s (README, the choices table: Table 8.2's DOC J is negative).
 # The obstacles and the initial sensor density are only in Fig 8.8 ("obstacle-populated workspace",
 # "solid black"): chosen below, around the region the target tracks cross (origins near (10-12.5,
 # 6-9) km, headings NNE and NW, 3 km long), so the sensors must go round them and cannot sit on them.
-# The sensor range r is not in the seed: 0.55 km as in ch8_coverage.yaml (DESIGN §8, inferred).
+# The sensor range r is not in the seed: 0.55 km as in ch8_coverage.yaml (README, "The paper's tables": inferred).
 # Every number says where it comes from: "seed <section/figure/equation>" or "chosen: <reason>".
 name: ch8_coverage_obstacles
 units: {length: km, time: h}                  # seed 8.3 states km and hr; weights assume them
@@ -36,7 +36,7 @@ objective:
   obstacle: {eta: 1.0, rho0: 1.0}             # chosen (seed gives no eta, rho0 for (5.3)): felt within 1 km, ~2 cells
   coverage:
     k: 3                                      # seed 8.3: k = 3 detections per track
-    sensor_range: 0.55                        # inferred, not in the seed (DESIGN §8): r = 0.55 km, as ch8_coverage (Table 8.2's uniform row alone would imply r ~ 0.34 km)
+    sensor_range: 0.55                        # inferred, not in the seed (README, "The paper's tables"): r = 0.55 km, as ch8_coverage (Table 8.2's uniform row alone would imply r ~ 0.34 km)
     target:                                   # seed (8.20)
       gmm:
         - {weight: 0.2, mean: [10.0, 6.0], cov: [[1.0, 0.0], [0.0, 1.0]]}    # seed (8.20): w_1 = 0.2, mu_1 = [10 6] km, Sigma_1 = I2

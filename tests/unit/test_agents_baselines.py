@@ -1,4 +1,4 @@
-"""Baselines (DESIGN §5, 8.3): seeded reproducibility, sampling statistics (Monte Carlo), obstacle
+"""Baselines (README "Policies", seed 8.3): seeded reproducibility, sampling statistics (Monte Carlo), obstacle
 clearance, and assignments against brute force."""
 from itertools import permutations
 from types import SimpleNamespace

@@ -14,7 +14,7 @@ Defaults and why (:func:`default_eta_doc`, :func:`default_eta_goal`, :data:`DEFA
     |∇U_rep(ρ₀/2)| = 1 = |∇‖s − q‖| and with w_b = 2.5 the repulsion wins inside ≈ 0.6·ρ₀.
 * ρ₀ defaults (in :mod:`doc_agents.core`) to twice the KDE bandwidth: an obstacle is felt about one
   kernel diameter away, the scale on which ℘̂ itself resolves the workspace.
-* δt (lookahead of (5.1)) is a scenario value (DESIGN's example 0.05 h ≈ 17 control steps, 5 % of a
+* δt (lookahead of (5.1)) is a scenario value (the scenario schema's example 0.05 h ≈ 17 control steps, 5 % of a
   1 h plan frame): enough lead to stop agents lagging ℘*, small against the plan's time scale.
 """
 from __future__ import annotations

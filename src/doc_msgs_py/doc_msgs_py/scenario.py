@@ -1,4 +1,4 @@
-"""Scenario file v1 (DESIGN §6): YAML → typed, validated objects in SI units.
+"""Scenario file v1 (README "Writing your own scenario"): YAML → typed, validated objects in SI units.
 
 Every problem is reported as one line naming the key, e.g.
 ``agents.count: must be a positive integer, got -3``; the CLI prints it and exits 2 before anything

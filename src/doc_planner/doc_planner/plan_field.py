@@ -85,7 +85,7 @@ class PlanField:
 
     @classmethod
     def from_npz(cls, path, version: int = 0) -> 'PlanField':
-        """Load ``plan.npz`` (arrays ``t``, ``x``, ``y``, ``density``; DESIGN §7)."""
+        """Load ``plan.npz`` (arrays ``t``, ``x``, ``y``, ``density``; README "Other commands", `plan`)."""
         with np.load(path) as data:
             return cls(data['t'], data['x'], data['y'], data['density'], version=version)
 
