@@ -17,22 +17,31 @@ baselines never use ℘̂), publish its
 state stamped t. With ``control.feedforward`` a doc robot adopts a plan once it also holds that
 plan's /doc/plan/velocity (same plan_version). Gossip arrives on the 3×3 cell topics around it; the simulated radio drops what
 was sent out of range. Malformed messages are counted and dropped; the node keeps running.
+Only the sim_clock's next tick moves the robot's time (:class:`~doc_msgs_py.runtime.GuardedClock`);
+gossip from robots outside the roster, stamped in the future or sent from outside W, and such
+kernel rows, are screened out before the merge (:meth:`AgentNode.screen`). Every rejection is in
+/doc/agent_stats as ``rejected.<topic>.<reason>``.
 """
 from __future__ import annotations
+
+import dataclasses
+from collections import Counter
 
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
 from doc_msgs_py import topics
+from doc_msgs_py.clock_guard import ticks_ahead_allowed
 from doc_msgs_py.policies import policy_info
-from doc_msgs_py.runtime import spin_nodes, take_pending
-from doc_msgs_py.codecs import (AgentState, DecodeError, KernelMessage, KeyValueReport, decode_clock,
+from doc_msgs_py.runtime import GuardedClock, spin_nodes, take_pending
+from doc_msgs_py.codecs import (AgentState, DecodeError, KernelMessage, KeyValueReport, 
                                 decode_kernel_message, decode_plan, decode_plan_velocity, encode_agent_state,
                                 encode_kernel_message, encode_report)
 
 from .dynamics import wrap_angle
 from .gossip import GossipMessage, neighbourhood_cell
+from .kernel_set import IMPLAUSIBLE, ROW_WIDTH, implausible_row_codes
 from .swarm_setup import SwarmSetup, swarm_setup
 
 _SETUPS: dict = {}
@@ -53,9 +62,13 @@ class AgentNode(Node):
     """``own_clock=False``: the node does not subscribe to /clock; its host steps it
     (:func:`doc_agents.host_node.step_together`), batching the control of all hosted robots.
     ``radio``: its host's :class:`~doc_agents.host_radio.HostRadio`, which then receives the
-    neighbourhood topics for it (one subscription per host, not per robot); it still publishes its own."""
+    neighbourhood topics for it (one subscription per host, not per robot); it still publishes its own.
+    ``clock``: the host's :class:`~doc_msgs_py.runtime.GuardedClock` whose rejections this agent
+    reports in its stats (one hosted agent per host, so none is counted twice); an agent with its
+    own clock makes its own."""
 
-    def __init__(self, robot_id: int | None = None, own_clock: bool = True, radio=None, **node_kwargs):
+    def __init__(self, robot_id: int | None = None, own_clock: bool = True, radio=None, clock=None,
+                 **node_kwargs):
         name_space = {} if robot_id is None else {'namespace': f'/robot_{robot_id}'}
         super().__init__('agent', **name_space, **node_kwargs)
         d = lambda text: ParameterDescriptor(description=text)  # noqa: E731
@@ -75,7 +88,12 @@ class AgentNode(Node):
         self._turn_rate = 0.0      # rad/s, mean over the last tick
         self.ticks = 0
         self.gossip_taken_before_step = 0       # gossip taken just before a step that the executor had not yet handed over
-        self.malformed = {'gossip': 0, 'plan': 0, 'plan_velocity': 0, 'clock': 0}
+        self.malformed = {'gossip': 0, 'plan': 0, 'plan_velocity': 0}
+        self.rejected: Counter = Counter()      # (topic, reason) → gossip messages / rows screened out
+        s = self.setup.scenario
+        self._workspace = tuple(v / self.setup.L for v in s.workspace)     # core units, as the rows
+        self._ticks_ahead = ticks_ahead_allowed(s.sim.mode)
+        self.clock = GuardedClock.for_scenario(self, self.setup.scenario) if own_clock else clock
         self._received_plan = self._received_velocity = None
         cell = self.setup.scenario.agents.comm_radius
         self._cell_size = cell
@@ -151,8 +169,36 @@ class AgentNode(Node):
                              wire.stamp / T, self.setup.rows_to_core(wire.rows), wire.digest)
 
     def deliver(self, messages: list) -> None:
-        """Received gossip (core units) → the kernel set; replies go out at once."""
-        self._send(self.core.receive(messages, self.t / self.setup.T))
+        """Received gossip (core units) → screened (:meth:`screen`) → the kernel set; replies go out at once."""
+        messages = self.screen(messages)
+        if messages:
+            self._send(self.core.receive(messages, self.t / self.setup.T))
+
+    def screen(self, messages: list) -> list:
+        """Drop messages from a sender outside the roster, stamped in the future or sent from outside
+        W, and rows failing the same checks (:func:`~doc_agents.kernel_set.implausible_row_codes`;
+        margin: one radio range), counting each under ``rejected[('gossip' | 'gossip_rows', reason)]``.
+        One vectorised check over every header and row of the batch."""
+        if not messages:
+            return []
+        s, T = self.setup.scenario, self.setup.T
+        check = lambda rows: implausible_row_codes(  # noqa: E731
+            rows, s.agents.count, (self.t + self._ticks_ahead * s.time.tick) / T, self._workspace,
+            s.agents.comm_radius / self.setup.L)
+        heads = np.zeros((len(messages), ROW_WIDTH))     # the header as a row: id, stamp, x, y
+        heads[:, :4] = [(m.sender_id, m.stamp, *m.sender_xy) for m in messages]
+        head_code = check(heads)
+        sizes = [m.rows.shape[0] for m in messages]
+        row_code = check(np.concatenate([m.rows for m in messages]))
+        for topic, codes in (('gossip', head_code), ('gossip_rows', row_code[np.repeat(head_code == 0, sizes)])):
+            for c, n in enumerate(np.bincount(codes, minlength=len(IMPLAUSIBLE))[1:], start=1):
+                if n:
+                    self.rejected[(topic, IMPLAUSIBLE[c])] += int(n)
+        kept = []
+        for m, hc, rc in zip(messages, head_code, np.split(row_code, np.cumsum(sizes)[:-1])):
+            if hc == 0:
+                kept.append(m if not rc.any() else dataclasses.replace(m, rows=m.rows[rc == 0]))
+        return kept
 
     @property
     def feeds_forward(self) -> bool:
@@ -203,7 +249,9 @@ class AgentNode(Node):
             self.gossip_taken_before_step += take_pending(subscription, self._on_gossip)
 
     def _on_clock(self, msg) -> None:
-        t = decode_clock(msg)
+        t = self.clock.accept(msg)      # None: not the run's next tick (counted, warned)
+        if t is None:
+            return
         if t > self.t:
             self.take_pending_gossip()
             heading = self.core.pose[2]
@@ -227,12 +275,22 @@ class AgentNode(Node):
                                              self.core.velocity * self.setup.L / self.setup.T, self._turn_rate)
         self._state_pub.publish(encode_agent_state(state, child_frame=f'robot_{self.robot_id}/base_link'))
 
+    def rejections(self) -> dict:
+        """(topic, reason) → messages (or kernel rows) this robot rejected: report.json's
+        ``messages.rejected`` (the monitor sums them over robots)."""
+        out = {(topic, 'malformed'): n for topic, n in self.malformed.items() if n}
+        out.update(self.rejected)
+        if self.clock is not None:
+            out.update({('clock', reason): n for reason, n in self.clock.counts().items()})
+        return out
+
     def publish_stats(self) -> None:
         values = {k: float(v) for k, v in self.core.counters.items()}
         values.update({f'malformed_{k}': float(v) for k, v in self.malformed.items()})
         values['taken_before_step'] = float(self.gossip_taken_before_step)
         values['kernels_known'] = float(self.core.kernel_rows().shape[0])
         values['ticks'] = float(self.ticks)
+        values.update({f'rejected.{topic}.{reason}': float(n) for (topic, reason), n in self.rejections().items()})
         self._stats_pub.publish(encode_report(KeyValueReport(f'robot_{self.robot_id}', values), stamp=self.t))
 
 

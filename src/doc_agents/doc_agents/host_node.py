@@ -8,7 +8,8 @@ count : int            number of robots hosted (ids first_robot_id .. first_robo
 
 Every other parameter (scenario, policy, gossip_variant, ...) is given on the command line as for
 `agent` and applies to each hosted agent node; each robot stays its own node, /robot_<i>/agent,
-with its own kernel set, gossip and state topic. Only the clock is the host's: per tick it steps
+with its own kernel set, gossip and state topic. Only the clock is the host's — one
+:class:`~doc_msgs_py.runtime.GuardedClock` (the clock authority) for all of them: per tick it steps
 all its robots in one vectorised call (:func:`doc_agents.core.step_cores`, each robot with its own
 KDE) instead of one call per robot — the control substeps are what costs CPU at scale — and it
 receives the neighbourhood gossip topics once for all of them (:mod:`doc_agents.host_radio`).
@@ -19,8 +20,7 @@ import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 
 from doc_msgs_py import topics
-from doc_msgs_py.codecs import decode_clock
-from doc_msgs_py.runtime import spin_nodes
+from doc_msgs_py.runtime import GuardedClock, spin_nodes
 
 from .agent_node import AgentNode
 from .core import step_cores
@@ -59,11 +59,17 @@ def hosted_nodes() -> list:
         raise SystemExit(f'agent_host: gossip_variant must be one of {tuple(VARIANTS)}, got {variant!r}')
     radio = HostRadio(host, overhear=VARIANTS[variant]['overhear'])
     agents = [AgentNode(robot_id=i, own_clock=False, radio=radio) for i in range(first, first + count)]
+    # One clock authority per host; its first robot reports the rejections (counted once per host).
+    clock = GuardedClock.for_scenario(host, agents[0].setup.scenario)
+    agents[0].clock = clock
 
     def on_clock(msg):
+        t = clock.accept(msg)       # None: not the run's next tick (counted, warned)
+        if t is None:
+            return
         radio.take_pending()
         radio.flush()               # what arrived since the last hand-over is merged before the step
-        step_together(agents, decode_clock(msg))
+        step_together(agents, t)
 
     host.create_subscription(topics.CLOCK.msg_type, topics.CLOCK.name, on_clock, topics.CLOCK.qos)
     host.get_logger().info(f'hosting robots {first}..{first + count - 1}, stepped together')

@@ -54,6 +54,31 @@ def valid_row_mask(rows: np.ndarray) -> np.ndarray:
             & (ids == np.floor(ids)) & (rows[:, SPEED] >= 0))
 
 
+IMPLAUSIBLE = ('ok', 'malformed', 'foreign_id', 'future_stamp', 'outside_workspace')
+
+
+def implausible_row_codes(rows: np.ndarray, roster_size: int, latest_stamp: float, bounds,
+                          margin: float) -> np.ndarray:
+    """(n,) index into :data:`IMPLAUSIBLE` per row (0: plausible; the first failing check decides).
+
+    After the form (:func:`valid_row_mask`, code 1): a row is about a robot of the run's
+    closed roster (id in [0, ``roster_size``)), stamped no later than ``latest_stamp`` (the
+    receiver's time plus the clock's tolerance: nobody can have measured a position in the future),
+    and inside the workspace ``bounds`` (x_min, x_max, y_min, y_max) widened by ``margin``. A hostile
+    row failing any of these would otherwise win every merge of its id (newest stamp wins) or put
+    mass of ℘̂ (5.10) where no robot can be.
+    """
+    code = np.where(valid_row_mask(rows), 0, 1)
+    ids = rows[:, ID]
+    code[(code == 0) & ~((ids >= 0) & (ids < roster_size))] = 2
+    code[(code == 0) & ~(rows[:, STAMP] <= latest_stamp)] = 3
+    x_min, x_max, y_min, y_max = bounds
+    inside = ((rows[:, X] >= x_min - margin) & (rows[:, X] <= x_max + margin)
+              & (rows[:, Y] >= y_min - margin) & (rows[:, Y] <= y_max + margin))
+    code[(code == 0) & ~inside] = 4
+    return code
+
+
 def newest_per_id(rows: np.ndarray) -> np.ndarray:
     """One row per id, the newest stamp (ties: lexicographic max of x, y, θ, v); sorted by id."""
     if rows.shape[0] <= 1:

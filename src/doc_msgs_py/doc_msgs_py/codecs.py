@@ -91,6 +91,10 @@ def encode_clock(t: float) -> Clock:
 
 
 def decode_clock(msg: Clock) -> float:
+    """Seconds of a /clock message; DecodeError for a nanosecond field ≥ 10⁹ (not a valid Time).
+    Whether the time itself is acceptable is :class:`doc_msgs_py.clock_guard.ClockGuard`'s question."""
+    if not 0 <= msg.clock.nanosec < 1_000_000_000:
+        raise DecodeError(f'clock nanosec {msg.clock.nanosec} is not in [0, 1e9)')
     return time_to_seconds(msg.clock)
 
 

@@ -48,3 +48,62 @@ def take_pending(subscription, callback) -> int:
             callback(message[0])
             taken += 1
     return taken
+
+
+def publisher_names(node, topic: str, exclude=()) -> list:
+    """Fully qualified names of the nodes publishing ``topic`` (graph API), minus ``exclude``."""
+    names = {f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in node.get_publishers_info_by_topic(topic)}
+    return sorted(names - set(exclude))
+
+
+class GuardedClock:
+    """A node's /clock input under the clock authority (:class:`doc_msgs_py.clock_guard.ClockGuard`).
+
+    :meth:`accept` returns the message's time when the guard accepts it (the next tick or a
+    repetition), else None after counting it (``rejected[reason]``, ``malformed``) and warning —
+    naming every /clock publisher other than the sim_clock, since rclpy does not tell which
+    publisher sent a message.
+    """
+
+    SIM_CLOCK = '/sim_clock'
+
+    def __init__(self, node, tick: float, horizon: float, mode: str):
+        from .clock_guard import ClockGuard
+        self.node = node
+        self.guard = ClockGuard(tick=tick, horizon=horizon, mode=mode)
+        self.malformed = 0
+
+    @classmethod
+    def for_scenario(cls, node, scenario) -> 'GuardedClock':
+        return cls(node, scenario.time.tick, scenario.time.horizon, scenario.sim.mode)
+
+    @property
+    def now(self) -> float:
+        return self.guard.now
+
+    def counts(self) -> dict:
+        """Rejections by reason, plus ``malformed`` (not a valid Time)."""
+        out = dict(self.guard.rejected)
+        if self.malformed:
+            out['malformed'] = self.malformed
+        return out
+
+    def accept(self, msg) -> float | None:
+        from .codecs import DecodeError, decode_clock
+        from .topics import CLOCK
+        try:
+            t = decode_clock(msg)
+        except DecodeError as exc:
+            self.malformed += 1
+            self.node.get_logger().warn(f'rejected {CLOCK.name}: {exc}', throttle_duration_sec=5.0)
+            return None
+        verdict = self.guard.check(t)
+        if not verdict.startswith('rejected'):
+            return t
+        others = publisher_names(self.node, CLOCK.name, exclude=(self.SIM_CLOCK,))
+        source = f'other publishers: {", ".join(others)}' if others else 'no publisher other than the sim_clock seen'
+        self.node.get_logger().warn(
+            f'rejected {CLOCK.name} t = {t:.9g} s ({verdict.split(":", 1)[1]}; now {self.guard.now:g} s, '
+            f'{self.guard.rejected_total} rejected so far; {source}): only the sim_clock moves this run\'s time',
+            throttle_duration_sec=2.0)
+        return None

@@ -9,7 +9,12 @@ expected_agents : int  robots to wait for before the first score; robots are dis
 roster_timeout : float wall s after the first /clock to wait for them (default 120, the sim_clock's)
 seed : int             Monte Carlo seed for the track detections (default: the scenario's)
 
-Robots are discovered from the graph (topics /robot_<i>/state). Tick t is scored once every live
+Robots are discovered from the graph: the state topics of the closed roster 0..agents.count−1
+(:class:`doc_msgs_py.roster.Roster`); any other state topic is ignored and counted. /clock passes the
+clock authority (:class:`doc_msgs_py.runtime.GuardedClock`): only the sim_clock's next tick moves
+the monitor's time; a state stamped beyond it (more than ``ClockGuard.max_step_ticks`` ticks, or
+past the horizon) is rejected. Every rejection — the monitor's and, from /doc/agent_stats, the
+agents' — is in report.json under ``messages.rejected.<topic>.<reason>``. Tick t is scored once every live
 robot reported it; a robot is lost when its newest state lags the clock by two ticks (the sim_clock
 could only have advanced without it) or when it has not reported the tick being scored within
 sim.stale_timeout wall seconds (the sim_clock may be waiting for this monitor's score). Publishes /doc/score every tick; at the horizon
@@ -27,10 +32,11 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
 from doc_msgs_py import topics
-from doc_msgs_py.runtime import spin_nodes
+from doc_msgs_py.roster import Roster
+from doc_msgs_py.runtime import GuardedClock, spin_nodes
 from doc_msgs_py.timeouts import START_TIMEOUT_S
-from doc_msgs_py.codecs import (DecodeError, KeyValueReport, decode_agent_state, decode_clock, decode_plan,
-                                decode_report, encode_report)
+from doc_msgs_py.codecs import (DecodeError, KeyValueReport, decode_agent_state, decode_plan, decode_report,
+                                encode_report)
 
 LOST_AFTER_TICKS = 2
 STATES_KEPT = 16
@@ -61,6 +67,11 @@ class MonitorNode(Node):
         self.plan = None
         self.counts = {'states': 0, 'states_malformed': 0, 'plans': 0, 'plans_malformed': 0,
                        'agent_stats_malformed': 0}
+        self.rejected: dict = {}          # (topic, reason) → messages this monitor rejected
+        self.closed_roster = Roster(self.scenario.agents.count)
+        # the agents' stats names (AgentNode.publish_stats), built from the roster, never parsed
+        self._stats_names = {f'robot_{i}' for i in range(self.closed_roster.count)}
+        self.clock = GuardedClock.for_scenario(self, self.scenario)
         self.agent_stats: dict = {}
         self.started_wall = None
         self.first_clock = None           # wall time of the first /clock message
@@ -76,8 +87,18 @@ class MonitorNode(Node):
         self.create_timer(0.2, self._stale_check)
 
     # ---------------------------------------------------------------- inputs
+    def _reject(self, topic: str, reason: str) -> int:
+        key = (topic, reason)
+        self.rejected[key] = self.rejected.get(key, 0) + 1
+        return self.rejected[key]
+
     def _discover(self) -> None:
         for name in topics.AGENT_STATE.new_topics(self, self._subscribed):
+            if not self.closed_roster.admits(name):
+                n = self._reject('state', 'foreign_topic')
+                self.get_logger().warn(f'{name}: not a robot of this run (roster 0..{self.closed_roster.count - 1}); '
+                                       f'ignored ({n} foreign state topics so far)')
+                continue
             self.create_subscription(topics.AGENT_STATE.msg_type, name,
                                      lambda m, key=name: self._on_state(key, m), topics.AGENT_STATE.qos)
 
@@ -86,7 +107,15 @@ class MonitorNode(Node):
             state = decode_agent_state(msg)
         except DecodeError as exc:
             self.counts['states_malformed'] += 1
-            self.get_logger().warn(f'{key}: rejected state: {exc}')
+            self._reject('state', 'malformed')
+            self.get_logger().warn(f'{key}: rejected state: {exc}', throttle_duration_sec=2.0)
+            return
+        guard = self.clock.guard
+        if state.stamp < 0 or state.stamp > min(guard.now + guard.max_step_ticks * self.tick_s,
+                                                self.horizon + self.tick_s):
+            n = self._reject('state', 'stamp_out_of_range')
+            self.get_logger().warn(f'{key}: rejected state stamped {state.stamp:.9g} s (clock at {guard.now:g} s; '
+                                   f'{n} so far)', throttle_duration_sec=2.0)
             return
         self.counts['states'] += 1
         self.states.setdefault(key, deque(maxlen=STATES_KEPT)).append(state)
@@ -98,7 +127,8 @@ class MonitorNode(Node):
             plan = decode_plan(msg)
         except DecodeError as exc:
             self.counts['plans_malformed'] += 1
-            self.get_logger().error(f'rejected plan: {exc}')
+            self._reject('plan', 'malformed')
+            self.get_logger().error(f'rejected plan: {exc}', throttle_duration_sec=2.0)
             return
         self.counts['plans'] += 1
         if self.plan is None or plan.version > self.plan.version:
@@ -110,11 +140,20 @@ class MonitorNode(Node):
             report = decode_report(msg)
         except DecodeError:
             self.counts['agent_stats_malformed'] += 1
+            self._reject('agent_stats', 'malformed')
+            return
+        if report.name not in self._stats_names:
+            self._reject('agent_stats', 'foreign_robot')
+            return
+        if not all(np.isfinite(v) and v >= 0 for v in report.values.values()):
+            self._reject('agent_stats', 'bad_values')        # counters are finite and >= 0
             return
         self.agent_stats[report.name] = report.values
 
     def _on_clock(self, msg) -> None:
-        t = decode_clock(msg)
+        t = self.clock.accept(msg)        # None: not the run's next tick (counted, warned)
+        if t is None:
+            return
         if self.first_clock is None:
             self.first_clock = time.monotonic()
         if t > self.latest_clock or (t == 0.0 and not self.pending and self.scored_until < 0):
@@ -192,6 +231,20 @@ class MonitorNode(Node):
                     self.lost.add(key)
             self._score_ready()
 
+    def rejections(self) -> tuple:
+        """(every receiver's rejections, the monitor's own) as ``{topic: {reason: n, 'total': n}}``.
+        The agents' come from their last /doc/agent_stats (``rejected.<topic>.<reason>`` keys); one
+        hostile message heard by k nodes counts k times — each node rejected it."""
+        own = dict(self.rejected)
+        own.update({('clock', reason): n for reason, n in self.clock.counts().items()})
+        every = dict(own)
+        for values in self.agent_stats.values():
+            for key, value in values.items():
+                if key.startswith('rejected.'):
+                    topic, reason = key[len('rejected.'):].rsplit('.', 1)
+                    every[(topic, reason)] = every.get((topic, reason), 0) + int(value)
+        return nest_counts(every), nest_counts(own)
+
     def _finish(self, last: dict) -> None:
         self.done = True
         sc, s = self.scorer, self.scenario
@@ -202,8 +255,9 @@ class MonitorNode(Node):
         messages = dict(self.counts)
         for values in self.agent_stats.values():
             for key, value in values.items():
-                if key not in ('kernels_known', 'ticks'):
+                if key not in ('kernels_known', 'ticks') and not key.startswith('rejected.'):
                     messages[f'gossip_{key}'] = messages.get(f'gossip_{key}', 0) + int(value)
+        messages['rejected'], messages['rejected_by_monitor'] = self.rejections()
         known = [v['kernels_known'] for v in self.agent_stats.values() if 'kernels_known' in v]
         coverage = [v for v in (sc.frame_lagrangian[k][1].get('coverage') for k in sorted(sc.frame_lagrangian))
                     if v is not None]
@@ -237,6 +291,16 @@ class MonitorNode(Node):
             (out / 'report.json').write_text(json.dumps(report, indent=2, sort_keys=True, default=float) + '\n')
         self.get_logger().info(f'final: J = {J:.6g}, detections {detected}/{total}, lost {len(self.lost)}')
         last.update(cost_J=J, track_detections=float(detected), track_targets=float(total))
+
+
+def nest_counts(flat: dict) -> dict:
+    """{(topic, reason): n} → {topic: {reason: n, ..., 'total': Σ}}."""
+    out: dict = {}
+    for (topic, reason), n in sorted(flat.items()):
+        out.setdefault(topic, {})[reason] = int(n)
+    for reasons in out.values():
+        reasons['total'] = sum(reasons.values())
+    return out
 
 
 def _stack_ragged(rows) -> np.ndarray:
