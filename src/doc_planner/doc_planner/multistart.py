@@ -25,6 +25,10 @@ from scipy.optimize import linear_sum_assignment
 
 PATH_SPEED_FRACTION = 0.9   # of v_max: |u| = 0.9 V needs |w| ≈ 1.2 under the saturation of (6.9)
 SAMPLES = 256               # particles per start: the assignment is O(n³), 256 takes ~10 ms
+# A start needs the static optimum's shape, not its last digit: 300 L-BFGS-B iterations leave L(T_f)
+# within 0.3 % of the converged value on both seed 8.3 examples (measured: ch8_coverage_obstacles
+# −0.6465 vs −0.6478 after 999 iterations, 30 s vs 352 s on the loaded machine).
+STATIC_GOAL_ITERATIONS = 300
 
 
 def sample_density(grid, density: np.ndarray, n: int = SAMPLES) -> np.ndarray:
@@ -127,7 +131,7 @@ def start_targets(problem, names, goal_density: np.ndarray | None = None) -> dic
             goal = next((t.g for t in problem.terms if t.name == 'kl'), None)    # navigation: g itself
             if goal_density is None and goal is None:
                 from .static_goal import static_goal_density
-                goal_density = static_goal_density(problem).density
+                goal_density = static_goal_density(problem, max_iter=STATIC_GOAL_ITERATIONS).density
             goal_density = goal if goal_density is None else goal_density
             out[name] = ('density', goal_density)
         elif coverage is not None:
