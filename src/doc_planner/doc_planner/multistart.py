@@ -116,9 +116,8 @@ START_NAMES = ('zero', 'static_goal', 'target_path')
 
 def start_targets(problem, names, goal_density: np.ndarray | None = None) -> dict:
     """What each named start heads for: name -> None (``zero``), ('density', ℘) (``static_goal``:
-    ``goal_density``, else the KL term's goal g, else the static optimum of seed 8.3 computed here) or
-    ('path', (K+1, 2))
-    (``target_path``, coverage problems only)."""
+    ``goal_density``, else the KL term's goal g, else the static optimum of seed 8.3 computed here)
+    or ('path', (K+1, 2)) (``target_path``, coverage problems only)."""
     unknown = [n for n in names if n not in START_NAMES]
     if unknown:
         raise ValueError(f'unknown start {unknown}; known: {START_NAMES}')
@@ -128,11 +127,11 @@ def start_targets(problem, names, goal_density: np.ndarray | None = None) -> dic
         if name == 'zero':
             out[name] = None
         elif name == 'static_goal':
-            goal = next((t.g for t in problem.terms if t.name == 'kl'), None)    # navigation: g itself
-            if goal_density is None and goal is None:
+            if goal_density is None:      # navigation: the KL term's g
+                goal_density = next((t.g for t in problem.terms if t.name == 'kl'), None)
+            if goal_density is None:      # coverage: the static optimum of seed 8.3
                 from .static_goal import static_goal_density
                 goal_density = static_goal_density(problem, max_iter=STATIC_GOAL_ITERATIONS).density
-            goal_density = goal if goal_density is None else goal_density
             out[name] = ('density', goal_density)
         elif coverage is not None:
             out[name] = ('path', target_mean_path(coverage, problem.times))
