@@ -34,10 +34,10 @@ Reading of (6.5) used here (DESIGN §3):
   reached, saturated at v_max. Its frames are exactly what its control produces; J is evaluated
   on them, the GMM frames' J is ``J_gmm``.
 * ``fv_penalty`` w (default 0) adds w Σ_k ∫(FV(℘_k, u_k) − ℘_{k+1})² to the SQP's J (gradient by
-  the discrete adjoint of (6.4)). Measured on ch7_currents (40 iterations): w = 1e4 lowers the
-  largest L1 between GMM and published frames from 0.48 to 0.25 — nowhere near 0.02 — and the
-  published KL(℘(T)‖g) rises from 2.8 to 6.1 bits (w = 1e3: 0.49, 3.0 bits). It cannot remove the
-  smearing, so it is off.
+  the discrete adjoint of (6.4)). Measured on ch7_currents (40 iterations): w = 1e3 and 1e4 lower
+  the largest L1 between GMM and published frames from 0.43 to 0.36 and 0.25 — nowhere near
+  0.02 — and raise the published J from 8509 to 8527 and 8702 (KL(℘(T)‖g) 0.87 → 1.06, 2.08
+  bits). It cannot remove the smearing, so it is off.
 * Cost: J = Σ_k Δt_k L(℘_k, u_{k−1}) (problem.total_cost) + Σ_k Δt_k w_S S(μ_k) for a
   :class:`FormationTerm` (7.6). Gradients are analytic: the GMM Jacobian, the renormalisation and
   the adjoint of the Laplacian solve (tests compare them with finite differences).
