@@ -194,9 +194,7 @@ class Launcher:
                     raise RunFailed(f'planner: {st.message}')
                 return st is not None and st.message == 'done'
             self.wait(planned, args.plan_timeout, 'the plan')
-            st = self.watcher.status.values
-            print(f'plan ready: J = {st.get("J", float("nan")):.6g}, {int(st.get("iterations", 0))} iterations',
-                  flush=True)
+            print(plan_ready_line(self.watcher.status, self.out), flush=True)
         self.core['monitor'] = self.start('monitor', procs.ros2_run_command('doc_planner', 'monitor', ros_args=[
             *p('scenario', self.scenario_file), *p('method', method if planned else 'none'),
             *p('out_dir', self.out), *p('expected_agents', s.agents.count),
@@ -271,6 +269,21 @@ class Launcher:
             self.recorder.close()
         if self.watcher is not None:
             self.watcher.close()
+
+
+def plan_ready_line(status, out: Path) -> str:
+    """'plan ready: J ...', with the planner's warnings (final status at level warn): an infeasible
+    plan or one stopped at its iteration limit is said so, never passed off as converged."""
+    v = status.values
+    line = f'plan ready: J = {v.get("J", float("nan")):.6g}, {int(v.get("iterations", 0))} iterations'
+    if status.level == 'warn':
+        if v.get('stopped_at_iteration_limit'):
+            line += ' - WARNING: stopped at the iteration limit'
+        if v.get('feasible', 1) == 0:
+            line += (f' - WARNING: INFEASIBLE (frames up to {v.get("fv_residual_max", float("nan")):.3g} L1 '
+                     'from the FV propagation of its control)')
+        line += f' (see {out / "plan.json"})'
+    return line
 
 
 def progress_fields(scores: dict) -> str:
