@@ -91,11 +91,16 @@ def encode_clock(t: float) -> Clock:
 
 
 def decode_clock(msg: Clock) -> float:
-    """Seconds of a /clock message; DecodeError for a nanosecond field ≥ 10⁹ (not a valid Time).
-    Whether the time itself is acceptable is :class:`doc_msgs_py.clock_guard.ClockGuard`'s question."""
-    if not 0 <= msg.clock.nanosec < 1_000_000_000:
-        raise DecodeError(f'clock nanosec {msg.clock.nanosec} is not in [0, 1e9)')
+    """Seconds of a /clock message, never raising (callers without a guard rely on that). Whether
+    the message is acceptable is :class:`doc_msgs_py.runtime.GuardedClock`'s question."""
     return time_to_seconds(msg.clock)
+
+
+def clock_is_malformed(msg: Clock) -> str | None:
+    """Why a /clock message is not a valid Time (nanosec ≥ 10⁹), or None."""
+    if not 0 <= msg.clock.nanosec < 1_000_000_000:
+        return f'clock nanosec {msg.clock.nanosec} is not in [0, 1e9)'
+    return None
 
 
 # ---------------------------------------------------------------- density plan

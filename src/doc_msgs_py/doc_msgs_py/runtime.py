@@ -1,6 +1,8 @@
 """The one main() of every node executable: init, spin, clean shutdown on Ctrl-C / SIGTERM."""
 from __future__ import annotations
 
+import time
+
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
@@ -66,12 +68,14 @@ class GuardedClock:
     """
 
     SIM_CLOCK = '/sim_clock'
+    WARN_PERIOD_S = 2.0
 
     def __init__(self, node, tick: float, horizon: float, mode: str):
         from .clock_guard import ClockGuard
         self.node = node
         self.guard = ClockGuard(tick=tick, horizon=horizon, mode=mode)
         self.malformed = 0
+        self._last_warning = -float('inf')
 
     @classmethod
     def for_scenario(cls, node, scenario) -> 'GuardedClock':
@@ -89,21 +93,24 @@ class GuardedClock:
         return out
 
     def accept(self, msg) -> float | None:
-        from .codecs import DecodeError, decode_clock
+        from .codecs import clock_is_malformed, decode_clock
         from .topics import CLOCK
-        try:
-            t = decode_clock(msg)
-        except DecodeError as exc:
+        problem = clock_is_malformed(msg)
+        if problem is not None:
             self.malformed += 1
-            self.node.get_logger().warn(f'rejected {CLOCK.name}: {exc}', throttle_duration_sec=5.0)
+            self.node.get_logger().warn(f'rejected {CLOCK.name}: {problem}', throttle_duration_sec=5.0)
             return None
+        t = decode_clock(msg)
         verdict = self.guard.check(t)
         if not verdict.startswith('rejected'):
             return t
+        now = time.monotonic()
+        if now - self._last_warning < self.WARN_PERIOD_S:
+            return None              # a flood: count every message, query the graph and warn every 2 s
+        self._last_warning = now
         others = publisher_names(self.node, CLOCK.name, exclude=(self.SIM_CLOCK,))
         source = f'other publishers: {", ".join(others)}' if others else 'no publisher other than the sim_clock seen'
         self.node.get_logger().warn(
             f'rejected {CLOCK.name} t = {t:.9g} s ({verdict.split(":", 1)[1]}; now {self.guard.now:g} s, '
-            f'{self.guard.rejected_total} rejected so far; {source}): only the sim_clock moves this run\'s time',
-            throttle_duration_sec=2.0)
+            f'{self.guard.rejected_total} rejected so far; {source}): only the sim_clock moves this run\'s time')
         return None
