@@ -31,7 +31,7 @@ ROBOTS = 2
 MIN_FRACTION = 0.98          # queues of depth >= 10 (measured: 1000 of 1000 on every one)
 MIN_FRACTION_LATCHED = 0.9   # /doc/plan, /doc/plan/velocity: a latched reader keeps one sample, so
                              # one published while the node is still decoding the last is replaced
-                             # unseen (measured 96.4-99.7 %)
+                             # unseen (measured 94.4-99.9 % over three runs)
 TICK = 0.025 * 3600.0                  # s
 HORIZON_TICKS = 10                     # time.horizon 0.25 h = one plan_dt
 
@@ -250,6 +250,9 @@ def test_fuzz_every_subscribed_type(tmp_path, processes, ros_node):
         assert MIN_FRACTION * hostile_rows <= _total(r, 'rejected.gossip_rows.') <= hostile_rows
         assert r['rows_merged'] <= 2 * HORIZON_TICKS, 'nothing hostile was merged'
     assert mon['state'].get('foreign_topic') == 1
+    monitor_log = (tmp_path / 'logs' / 'monitor.log').read_text()
+    assert f'/doc/plan has 2 publishers' in monitor_log and ros_node.get_name() in monitor_log
+    assert "rejected /clock t = 2.14748365e+09" in monitor_log
     assert report['agents_lost'] == 0 and report['sim_time_s'] == pytest.approx(HORIZON_TICKS * TICK)
 
 

@@ -14,7 +14,8 @@ Robots are discovered from the graph: the state topics of the closed roster 0..a
 clock authority (:class:`doc_msgs_py.runtime.GuardedClock`): only the sim_clock's next tick moves
 the monitor's time; a state stamped beyond it (more than ``ClockGuard.max_step_ticks`` ticks, or
 past the horizon) is rejected. Every rejection — the monitor's and, from /doc/agent_stats, the
-agents' — is in report.json under ``messages.rejected.<topic>.<reason>``. Tick t is scored once every live
+agents' — is in report.json under ``messages.rejected.<topic>.<reason>``. A second /doc/plan
+publisher is warned about by name (a well-formed plan of a higher version would be adopted). Tick t is scored once every live
 robot reported it; a robot is lost when its newest state lags the clock by two ticks (the sim_clock
 could only have advanced without it) or when it has not reported the tick being scored within
 sim.stale_timeout wall seconds (the sim_clock may be waiting for this monitor's score). Publishes /doc/score every tick; at the horizon
@@ -33,7 +34,7 @@ from rclpy.node import Node
 
 from doc_msgs_py import topics
 from doc_msgs_py.roster import Roster
-from doc_msgs_py.runtime import GuardedClock, spin_nodes
+from doc_msgs_py.runtime import GuardedClock, publisher_names, spin_nodes
 from doc_msgs_py.timeouts import START_TIMEOUT_S
 from doc_msgs_py.codecs import (DecodeError, KeyValueReport, decode_agent_state, decode_plan, decode_report,
                                 encode_report)
@@ -83,6 +84,7 @@ class MonitorNode(Node):
         self.create_subscription(topics.AGENT_STATS.msg_type, topics.AGENT_STATS.name, self._on_stats,
                                  topics.AGENT_STATS.qos)
         self._subscribed = set()
+        self._plan_publishers = set()
         self.create_timer(0.5, self._discover)
         self.create_timer(0.2, self._stale_check)
 
@@ -93,6 +95,7 @@ class MonitorNode(Node):
         return self.rejected[key]
 
     def _discover(self) -> None:
+        self._warn_plan_publishers()
         for name in topics.AGENT_STATE.new_topics(self, self._subscribed):
             if not self.closed_roster.admits(name):
                 n = self._reject('state', 'foreign_topic')
@@ -101,6 +104,14 @@ class MonitorNode(Node):
                 continue
             self.create_subscription(topics.AGENT_STATE.msg_type, name,
                                      lambda m, key=name: self._on_state(key, m), topics.AGENT_STATE.qos)
+
+    def _warn_plan_publishers(self) -> None:
+        """A second /doc/plan publisher could replace the run's plan with a higher version: name it, once."""
+        names = publisher_names(self, topics.PLAN.name)
+        if len(names) > 1 and set(names) - self._plan_publishers:
+            self.get_logger().warn(f'{topics.PLAN.name} has {len(names)} publishers ({", ".join(names)}): '
+                                   'the newest plan version from any of them is scored')
+        self._plan_publishers |= set(names)
 
     def _on_state(self, key, msg) -> None:
         try:
