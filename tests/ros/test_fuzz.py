@@ -251,7 +251,7 @@ def test_fuzz_every_subscribed_type(tmp_path, processes, ros_node):
         assert r['rows_merged'] <= 2 * HORIZON_TICKS, 'nothing hostile was merged'
     assert mon['state'].get('foreign_topic') == 1
     monitor_log = (tmp_path / 'logs' / 'monitor.log').read_text()
-    assert f'/doc/plan has 2 publishers' in monitor_log and ros_node.get_name() in monitor_log
+    assert '/doc/plan has 2 publishers' in monitor_log and ros_node.get_name() in monitor_log
     assert "rejected /clock t = 2.14748365e+09" in monitor_log
     assert report['agents_lost'] == 0 and report['sim_time_s'] == pytest.approx(HORIZON_TICKS * TICK)
 
