@@ -5,8 +5,8 @@ Each test takes a shipped paper scenario with only the swarm size and the planne
 lowered (CI's budget), runs the policies of one table, and asserts the seed's ordering:
 navigation (Figs 7.1-7.16) — doc's KL(℘̂‖g) final/initial ≤ 0.3 and no obstacle violations;
 Table 7.1 — indirect J ≤ direct J and doc J < sgd J; Table 8.1 — doc detects more tracks than every
-static deployment; Table 8.2 — doc J < sgd J < every static J, and doc and sgd > the best static
-deployment in detections (doc > sgd in detections too, at N = 250 and narrowly at N = 20: see that test).
+static deployment; Table 8.2 — doc and sgd beat every static J by > 0.8 and detect ≥ 150 tracks, doc
+realises ≥ 80 % of its plan's J (doc < sgd is not separable at N = 20: see that test).
 The full-scale tables (N = 500 / 100 / 250) are in the README, measured by the same command.
 
 Processes: ch7_obstacles runs one process per robot (20 processes); the other scenarios host 5
@@ -86,18 +86,23 @@ def test_table_8_1_doc_detects_more_tracks_than_static_deployments(tmp_path, pro
 
 
 def test_table_8_2_moving_sensors_beat_every_static_deployment(tmp_path, processes):
-    """Table 8.2 at N = 20: the seed's ordering doc < sgd < every static deployment on the cost J,
-    and doc and sgd both detect more tracks than the best static deployment (over DDS, 2026-12-16,
-    p0 at (8, 5) km: J doc −1.52, sgd −1.50, best static −0.075; detections 284, 272, statics 0-1).
-    Doc's margin over sgd is small here (with 20 sensors and k = 3 the optimal P_s is small and the
-    plan spreads them thin, while sgd's goal samples cluster where the targets end), so only J is
-    ordered between them; with the earlier p0 at (5, 5.5) km, 5-8 km from the target origins,
-    sgd detected more than doc at this N (146 vs 122) though doc's J was the best (−0.27).
-    The full-scale rows (N = 250) are in the README."""
+    """Table 8.2 at N = 20 (p0 at (8, 5) km): doc and sgd both beat every static deployment on the
+    cost J by more than 0.8, each detects ≥ 150 of the 1000 tracks, and the doc robots realise
+    ≥ 80 % of their plan's J.
+
+    Measured 2026-12-16 — this test over DDS (seed 1): J doc −1.53 (plan −1.70), sgd −1.50, uniform
+    −0.024, grid −0.068, random −0.261; detections 284, 272, 0, 6, 28. In-process with the nodes'
+    code (same caps), seeds 1/2/3: J doc −1.53/−1.76/−1.91, sgd −1.50/−1.75/−1.92; detections doc
+    286/299/352, sgd 272/287/315; the statics over seeds 1-6: J +0.28 to −0.26, 0-28 detections.
+    So the gaps are ≥ 1.24 in J and ≥ 240 tracks, and doc's J is 0.90-1.12 × its plan's. The seed's
+    doc < sgd is NOT asserted here: at this N the two differ by ±1 % and change order between seeds
+    (sgd lower on seed 3); at N = 250 doc's J is the lower by 23 % (README). With 20 sensors and
+    k = 3 the statics see almost no track, so detections are held to a floor, not to the statics."""
     rows = compare(tmp_path, processes, 'ch8_coverage_obstacles', 'doc,sgd,uniform,grid,random')
-    best_static = max(rows[s]['detections'] for s in ('uniform', 'grid', 'random'))
-    assert rows['doc-indirect']['detections'] > best_static, rows
-    assert rows['sgd']['detections'] > best_static, rows
     best_static_J = min(rows[s]['J'] for s in ('uniform', 'grid', 'random'))
-    assert rows['doc-indirect']['J'] < rows['sgd']['J'] < best_static_J, rows
+    for label in ('doc-indirect', 'sgd'):
+        assert rows[label]['J'] < best_static_J - 0.8, rows
+        assert rows[label]['detections'] >= 150, rows
+    doc = rows['doc-indirect']
+    assert doc['plan_J'] < -1.0 and doc['J'] <= 0.8 * doc['plan_J'], doc
     assert all(r['obstacle_violations'] == 0 and r['agents_lost'] == 0 for r in rows.values()), rows
