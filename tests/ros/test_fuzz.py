@@ -234,7 +234,8 @@ def test_fuzz_every_subscribed_type(tmp_path, processes, ros_node):
         'clock (host)': _total(r0, 'rejected.clock.'), 'clock (monitor)': mon['clock']['total'],
         'plan (robot_0)': r0['malformed_plan'], 'plan (robot_1)': r1['malformed_plan'],
         'plan (monitor)': mon['plan']['total'],
-        'plan_velocity (robot_0)': r0['malformed_plan_velocity'], 'plan_velocity (robot_1)': r1['malformed_plan_velocity'],
+        'plan_velocity (robot_0)': r0['malformed_plan_velocity'],
+        'plan_velocity (robot_1)': r1['malformed_plan_velocity'],
         'state (monitor)': mon['state']['total'] - mon['state'].get('foreign_topic', 0),
         # a message with a plausible header and one hostile row counts as a rejected row
         'gossip (robot_0)': _total(r0, 'rejected.gossip.') + _total(r0, 'rejected.gossip_rows.'),
