@@ -17,10 +17,11 @@ past the horizon) is rejected. Every rejection — the monitor's and, from /doc/
 agents' — is in report.json under ``messages.rejected.<topic>.<reason>``. A second /doc/plan
 publisher is warned about by name (a well-formed plan of a higher version would be adopted).
 
-Tick t is scored once every live robot reported it; a robot is lost when its newest state lags the clock by two ticks (the sim_clock
-could only have advanced without it) or when it has not reported the tick being scored within
-sim.stale_timeout wall seconds (the sim_clock may be waiting for this monitor's score). Publishes /doc/score every tick; at the horizon
-writes the report and publishes a last score whose message is 'final'.
+Tick t is scored once every live robot reported it; a robot is lost when its newest state lags
+the clock by two ticks (the sim_clock could only have advanced without it) or when it has not
+reported the tick being scored within sim.stale_timeout wall seconds (the sim_clock may be waiting
+for this monitor's score). Publishes /doc/score every tick; at the horizon writes the report and
+publishes a last score whose message is 'final'.
 """
 from __future__ import annotations
 
