@@ -292,14 +292,15 @@ def _latest(node, spec):
     return got[-1]
 
 
-@pytest.mark.xfail(strict=True, reason='planner_node._on_clock acts on any /clock (no GuardedClock): a time '
-                   '< 0 raises in encode_plan_frame_grid and the process exits; fix in planner_node.py')
 def test_planner_survives_a_negative_clock(tmp_path, processes, ros_node):
     planner = processes('planner', ros2_run_command('doc_planner', 'planner', ros_args=[
         '-p', f'plan_file:={_plan(tmp_path)}']))
     _latest(ros_node, topics.PLAN)
     clock = ros_node.create_publisher(topics.CLOCK.msg_type, topics.CLOCK.name, topics.CLOCK.qos)
     assert spin_until(ros_node, lambda: clock.get_subscription_count() >= 1, timeout=30)
-    clock.publish(Clock(clock=Time(sec=-5)))
-    spin_until(ros_node, lambda: planner.poll() is not None, timeout=5)
+    for sec in (-5, 2 ** 31 - 1):
+        clock.publish(Clock(clock=Time(sec=sec)))
+    spin_until(ros_node, lambda: planner.poll() is not None or 'outside the plan (2 so far)' in planner.log_tail(),
+               timeout=20)
     assert planner.poll() is None, planner.log_tail()
+    assert 'ignored a /clock message outside the plan' in planner.log_tail()

@@ -1,5 +1,5 @@
 """The sim_clock's closed roster and clock authority: a foreign robot's state does not join the
-barrier, and another /clock publisher is named in a warning."""
+barrier, a report for a time not yet published is ignored, and another /clock publisher is named."""
 import pytest
 
 from doc_msgs_py import codecs, topics
@@ -33,6 +33,13 @@ def test_foreign_robot_is_ignored_and_a_rival_clock_is_named(tmp_path, processes
         foreign.publish(state(0.0))
         spin_until(ros_node, lambda: False, timeout=0.1)
     assert 'starting with' not in log() and all(t == 0.0 for t in clock)
+    member.publish(state(1e9))          # a report for a time this clock never published: ignored
+    assert spin_until(ros_node, lambda: 'ignored a report for t = 1e+09 s' in log(), timeout=30), log()
+    assert 'starting with' not in log()
     member.publish(state(0.0))
     assert spin_until(ros_node, lambda: 'starting with 1 agents' in log() and any(t > 0 for t in clock),
                       timeout=60), log()
+    # A far-future report must not release the ticks the robot has not done: the clock waits at t_1.
+    member.publish(state(1e9))
+    spin_until(ros_node, lambda: False, timeout=3.0)
+    assert max(clock) == min(t for t in clock if t > 0), clock[-5:]

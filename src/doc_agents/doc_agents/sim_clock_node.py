@@ -65,6 +65,7 @@ class SimClockNode(Node):
         self._pub = self.create_publisher(topics.CLOCK.msg_type, topics.CLOCK.name, topics.CLOCK.qos)
         self._subscribed = set()
         self.foreign_state_topics = 0
+        self.future_reports = 0
         self._clock_rivals = set()
         self.malformed = 0
         self._started_wall = time.monotonic()
@@ -129,6 +130,8 @@ class SimClockNode(Node):
             self.malformed += 1
             self.get_logger().warn(f'{key}: rejected state ({exc}); {self.malformed} so far')
             return
+        if not self._plausible(key, state.stamp):
+            return
         self._barrier.report(key, state.stamp)
         if self._mode == 'lockstep':
             self._lockstep_poll()
@@ -139,8 +142,21 @@ class SimClockNode(Node):
         except (DecodeError, KeyError):
             self.malformed += 1
             return
+        if not self._plausible(MONITOR, t):
+            return
         self._barrier.report(MONITOR, t)
         self._lockstep_poll()
+
+    def _plausible(self, key: str, stamp: float) -> bool:
+        """A report for a time this clock has not yet published (beyond now + one tick, the latest a
+        lockstep agent can have finished) is not one of this run's: counted, ignored."""
+        if stamp <= self._barrier.now + self._barrier.tick * (1 + 1e-6):
+            return True
+        self.future_reports += 1
+        self.get_logger().warn(f'{key}: ignored a report for t = {stamp:.9g} s, ahead of this clock '
+                               f'(t = {self._barrier.now:g} s; {self.future_reports} so far)',
+                               throttle_duration_sec=5.0)
+        return False
 
     def _announce_start(self) -> None:
         """Before the first tick, repeat t = 0 so agents that start late still report."""

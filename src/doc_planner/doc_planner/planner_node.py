@@ -26,8 +26,8 @@ from rcl_interfaces.msg import ParameterDescriptor
 
 from doc_msgs_py import topics
 from doc_msgs_py.runtime import spin_nodes
-from doc_msgs_py.codecs import (KeyValueReport, decode_clock, encode_plan, encode_plan_frame_grid,
-                                encode_plan_velocity, encode_report)
+from doc_msgs_py.codecs import (KeyValueReport, clock_is_malformed, decode_clock, encode_plan,
+                                encode_plan_frame_grid, encode_plan_velocity, encode_report)
 from doc_planner.plan_io import arrays_to_density_plan, arrays_to_plan_velocity, load_plan_arrays, save_plan
 
 
@@ -50,6 +50,7 @@ class PlannerNode(Node):
         self.create_subscription(topics.CLOCK.msg_type, topics.CLOCK.name, self._on_clock, topics.CLOCK.qos)
         self._plan = None
         self._frame_index = -1
+        self.clock_rejected = 0
         self._started = time.monotonic()
         self._worker = threading.Thread(target=self._produce_plan, daemon=True)
         self._worker.start()
@@ -107,10 +108,18 @@ class PlannerNode(Node):
         return solve_scenario(scenario, method=method, callback=progress)
 
     def _on_clock(self, msg) -> None:
+        """Only picks the frame shown on /doc/plan/current: a malformed time or one outside the plan's
+        [t_0, t_K] (a stray publisher's) is ignored and counted, never acted on."""
         if self._plan is None:
             return
-        t = decode_clock(msg)
-        k = int(np.argmin(np.abs(self._plan.times - t)))
+        t = None if clock_is_malformed(msg) is not None else decode_clock(msg)
+        times = self._plan.times
+        if t is None or not times[0] <= t <= times[-1]:
+            self.clock_rejected += 1
+            self.get_logger().warn(f'ignored a /clock message outside the plan ({self.clock_rejected} so far)',
+                                   throttle_duration_sec=5.0)
+            return
+        k = int(np.argmin(np.abs(times - t)))
         if k != self._frame_index:
             self._frame_index = k
             self._frame_pub.publish(encode_plan_frame_grid(self._plan, k, stamp=t))
