@@ -35,7 +35,10 @@ def test_quickstart_run_end_to_end(tmp_path):
     assert report['messages']['states_malformed'] == 0 and report['messages']['gossip_accepted'] > 0
     for png in ('snapshots.png', 'lagrangian.png'):
         assert (out / png).stat().st_size > 20_000, png
-    assert (out / 'logs' / 'planner.log').exists() and (out / 'logs' / 'agent_0.log').exists()
+    assert (out / 'logs' / 'planner.log').exists()
+    # --agents-per-process auto: the 24 robots in one agent_host per core, robot 0 in the first
+    hosts = sorted(p.name for p in (out / 'logs').glob('agents_*.log'))
+    assert hosts and hosts[0].startswith('agents_0-') and len(hosts) <= (os.cpu_count() or 1), hosts
     assert processes_referring_to(out) == [], 'a node outlived the launcher'
     _check_recording(out / 'run.mcap')
 
@@ -63,7 +66,8 @@ def test_killed_agent_is_reported_lost_and_run_completes(tmp_path):
     scenario = write_scenario(tmp_path, **{'agents.count': 8, 'time.horizon': 2.0, 'time.plan_dt': 0.5,
                                            'sim.stale_timeout': 3.0})
     out = tmp_path / 'run'
-    launcher = subprocess.Popen(doc_swarm('run', str(scenario), '--out', str(out), '--domain-id', str(DOMAIN_ID)),
+    launcher = subprocess.Popen(doc_swarm('run', str(scenario), '--out', str(out), '--domain-id', str(DOMAIN_ID),
+                                          '--agents-per-process', '1'),     # robot 3 alone in its process
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
     try:
         victim = None

@@ -67,13 +67,17 @@ def agent_commands(scenario_file: Path, robots: range, per_process: int, goal_de
 
 
 class Watcher:
-    """The launcher's own rclpy node: planner status, clock and scores."""
+    """The launcher's own rclpy node: planner status, clock and scores. The clock goes through the
+    clock authority (:class:`doc_msgs_py.clock_guard.ClockGuard`), so a stray /clock publisher
+    cannot fake the first tick or the progress."""
 
-    def __init__(self, name: str = 'doc_swarm_launcher'):
+    def __init__(self, scenario, name: str = 'doc_swarm_launcher'):
         import rclpy
         from doc_msgs_py import topics
-        from doc_msgs_py.codecs import DecodeError, decode_clock, decode_report
+        from doc_msgs_py.clock_guard import ClockGuard
+        from doc_msgs_py.codecs import DecodeError, clock_is_malformed, decode_clock, decode_report
         self._rclpy = rclpy
+        self.clock_guard = ClockGuard(scenario.time.tick, scenario.time.horizon, scenario.sim.mode)
         # No rclpy signal handlers: cmd_run's own turn SIGINT / SIGTERM into KeyboardInterrupt, which
         # stops every node; rclpy's would shut the context down and end the run in a traceback.
         rclpy.init(signal_handler_options=rclpy.SignalHandlerOptions.NO)
@@ -91,7 +95,8 @@ class Watcher:
                 pass
 
         def on_clock(msg):
-            self.clock = decode_clock(msg)
+            if clock_is_malformed(msg) is None and self.clock_guard.check(decode_clock(msg)) == 'advance':
+                self.clock = self.clock_guard.now
 
         def on_score(msg):
             try:
@@ -175,7 +180,7 @@ class Launcher:
             f' (this launcher: robots {self.robots.start}..{self.robots.stop - 1})'
         print(f'{s.name}: {s.agents.count} agents{share}, policy {s.policy}, '
               f'ROS_DOMAIN_ID={self.env["ROS_DOMAIN_ID"]}, output {self.out}', flush=True)
-        self.watcher = Watcher('doc_swarm_agents_launcher' if self.agents_only else 'doc_swarm_launcher')
+        self.watcher = Watcher(s, 'doc_swarm_agents_launcher' if self.agents_only else 'doc_swarm_launcher')
         if self.agents_only:
             return self.run_agents()
         if args.record:
