@@ -162,23 +162,6 @@ def run_scenario(scenario: Scenario, policy: str, *, agents: int | None = None, 
 
 
 def _report(s: Scenario, sc: SwarmScorer, last: dict, method: str, wall: float) -> dict:
-    """The monitor's final report (``monitor_node.MonitorNode._finish``) for the keys that apply."""
-    detected, total = sc.track_detections(np.random.default_rng(s.seed))
-    J, terms = sc.running_cost()
-    coverage = [v for v in (sc.frame_lagrangian[k][1].get('coverage') for k in sorted(sc.frame_lagrangian))
-                if v is not None]
-    w_s = s.objective.weights['coverage'] or 1.0
-    report = {
-        'scenario': s.name, 'policy': s.policy, 'method': method, 'agents': s.agents.count, 'seed': s.seed,
-        'sim_time_s': last['t'], 'wall_time_s': wall,
-        'kl_goal_initial': sc.kl_goal[0] if sc.kl_goal else None,
-        'kl_goal_final': sc.kl_goal[-1] if sc.kl_goal else None,
-        'kl_plan_mean': float(np.mean(sc.kl_plan)) if sc.kl_plan else None,
-        'cost_J': J, 'cost_terms': terms,
-        'lagrangian': {str(sc.problem.times[k]): v[0] for k, v in sorted(sc.frame_lagrangian.items())},
-        'coverage_mean': float(-np.mean(coverage) / w_s) if coverage else None,
-        'track_detections': int(detected), 'track_targets': int(total),
-        'obstacle_violations': int(sc.violations),
-        **sc.trapped_summary(),     # robots_trapped, robots_trapped_fraction (None for coverage)
-    }
-    return report
+    """The monitor's final report for the keys that apply (its scores: ``SwarmScorer.final_scores``)."""
+    return {'scenario': s.name, 'policy': s.policy, 'method': method, 'agents': s.agents.count, 'seed': s.seed,
+            'sim_time_s': last['t'], 'wall_time_s': wall, **sc.final_scores(np.random.default_rng(s.seed))}

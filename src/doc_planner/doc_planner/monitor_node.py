@@ -263,8 +263,8 @@ class MonitorNode(Node):
         sc, s = self.scorer, self.scenario
         seed = self.get_parameter('seed').value
         rng = np.random.default_rng(s.seed if seed < 0 else seed)
-        detected, total = sc.track_detections(rng)
-        J, terms = sc.running_cost()
+        scores = sc.final_scores(rng)
+        J, detected, total = scores['cost_J'], scores['track_detections'], scores['track_targets']
         messages = dict(self.counts)
         for values in self.agent_stats.values():
             for key, value in values.items():
@@ -272,28 +272,18 @@ class MonitorNode(Node):
                     messages[f'gossip_{key}'] = messages.get(f'gossip_{key}', 0) + int(value)
         messages['rejected'], messages['rejected_by_monitor'] = self.rejections()
         known = [v['kernels_known'] for v in self.agent_stats.values() if 'kernels_known' in v]
-        coverage = [v for v in (sc.frame_lagrangian[k][1].get('coverage') for k in sorted(sc.frame_lagrangian))
-                    if v is not None]
-        w_s = s.objective.weights['coverage'] or 1.0
+        never_heard = max(0, self.get_parameter('expected_agents').value - len(self.states))
         report = {
             'scenario': s.name, 'policy': s.policy, 'method': self.get_parameter('method').value,
             'agents': s.agents.count, 'agents_started': self.get_parameter('expected_agents').value,
             'seed': s.seed, 'sim_time_s': last['t'],
             'wall_time_s': time.monotonic() - (self.started_wall or time.monotonic()),
-            'kl_goal_initial': sc.kl_goal[0] if sc.kl_goal else None,
-            'kl_goal_final': sc.kl_goal[-1] if sc.kl_goal else None,
-            'kl_plan_mean': float(np.mean(sc.kl_plan)) if sc.kl_plan else None,
-            'cost_J': J, 'cost_terms': terms, 'units': {'length': s.units.length_name, 'time': s.units.time_name},
-            'lagrangian': {str(sc.problem.times[k]): v[0] for k, v in sorted(sc.frame_lagrangian.items())},
-            'coverage_mean': float(-np.mean(coverage) / w_s) if coverage else None,
-            'track_detections': int(detected), 'track_targets': int(total),
-            'obstacle_violations': int(sc.violations),
+            'units': {'length': s.units.length_name, 'time': s.units.time_name},
+            **scores,
             # lost: stopped reporting; never heard: started by the launcher but no state ever arrived
-            'agents_lost': len(self.lost) + max(0, self.get_parameter('expected_agents').value - len(self.states)),
-            'agents_never_heard': max(0, self.get_parameter('expected_agents').value - len(self.states)),
+            'agents_lost': len(self.lost) + never_heard, 'agents_never_heard': never_heard,
             'agents_lost_names': sorted(self.lost), 'messages': messages,
             'kernels_known_min': min(known) if known else None,
-            **sc.trapped_summary(),     # robots_trapped, robots_trapped_fraction (None for coverage)
         }
         out_dir = self.get_parameter('out_dir').value
         if out_dir:

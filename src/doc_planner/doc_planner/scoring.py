@@ -152,6 +152,23 @@ class SwarmScorer:
         tick = self.scenario.time.tick / self.T
         return k if abs(times[k] - t) < 0.5 * tick and k not in self.frame_lagrangian else None
 
+    def final_scores(self, rng: np.random.Generator) -> dict:
+        """The run's scores in report.json form (README "The report"): the monitor's final report and
+        the in-process runner's both take these; ``rng`` draws the track-detection Monte Carlo."""
+        detected, total = self.track_detections(rng)
+        J, terms = self.running_cost()
+        return {
+            'kl_goal_initial': self.kl_goal[0] if self.kl_goal else None,
+            'kl_goal_final': self.kl_goal[-1] if self.kl_goal else None,
+            'kl_plan_mean': float(np.mean(self.kl_plan)) if self.kl_plan else None,
+            'cost_J': J, 'cost_terms': terms,
+            'lagrangian': {str(self.problem.times[k]): v[0] for k, v in sorted(self.frame_lagrangian.items())},
+            'coverage_mean': self.coverage_mean(),
+            'track_detections': int(detected), 'track_targets': int(total),
+            'obstacle_violations': int(self.violations),
+            **self.trapped_summary(),       # robots_trapped, robots_trapped_fraction (None for coverage)
+        }
+
     def coverage_mean(self):
         """Mean P_s (8.14) of ℘̂ over the scored plan frames, or None (navigation, or no frame yet)."""
         return float(np.mean(list(self.frame_coverage.values()))) if self.frame_coverage else None
