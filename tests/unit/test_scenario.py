@@ -239,3 +239,17 @@ def test_a_concave_polygon_does_not_contain_its_notch():
     data['initial']['gmm'][0]['mean'] = [6.5, 8.5]
     with pytest.raises(ScenarioError, match=r'^initial\.gmm\[0\]\.mean: lies inside obstacles\[0\]$'):
         parse_scenario(data)
+
+
+def test_planner_starts():
+    s = parse_scenario(copy.deepcopy(BASE))
+    assert s.planner.starts is None and s.planner.start_iterations is None        # the objective's default
+    s = parse_scenario(with_change('planner.starts', ['zero', 'target_path']))
+    assert s.planner.starts == ('zero', 'target_path')
+    with pytest.raises(ScenarioError, match=r'^planner\.starts\[1\]: must be one of zero, static_goal, target_path'):
+        parse_scenario(with_change('planner.starts', ['zero', 'random']))
+    nav = with_change('objective', {'type': 'navigation'})
+    nav['goal'] = {'gmm': [{'weight': 1.0, 'mean': [12, 12], 'cov': [[1, 0], [0, 1]]}]}
+    nav['planner']['starts'] = ['target_path']
+    with pytest.raises(ScenarioError, match=r'^planner\.starts\[0\]: target_path needs a coverage objective'):
+        parse_scenario(nav)

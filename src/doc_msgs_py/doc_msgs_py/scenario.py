@@ -18,7 +18,7 @@ import yaml
 
 from .geometry import inside_polygon
 from .policies import POLICIES
-from .scenario_schema import CONTROL_LAWS, REQUIRED, WEIGHT_DEFAULTS, Derived, default, first_unknown_key
+from .scenario_schema import CONTROL_LAWS, PLANNER_STARTS, REQUIRED, WEIGHT_DEFAULTS, Derived, default, first_unknown_key
 
 LENGTH_UNITS = {'m': 1.0, 'km': 1000.0}
 TIME_UNITS = {'s': 1.0, 'min': 60.0, 'h': 3600.0}
@@ -150,6 +150,8 @@ class PlannerSpec:
     basis: int               # control basis functions per axis, indirect method
     max_iter: int
     tol: float
+    starts: tuple | None = None          # multi-start candidates; None: the objective's default
+    start_iterations: int | None = None  # iterations per start before the best continues; None: default
 
 
 @dataclass(frozen=True)
@@ -422,6 +424,9 @@ def parse_scenario(data, source: str = '') -> Scenario:
         basis=_positive_int(_get(pl, 'basis', 'planner'), 'planner.basis', 64),
         max_iter=_positive_int(_get(pl, 'max_iter', 'planner'), 'planner.max_iter'),
         tol=_positive(_get(pl, 'tol', 'planner'), 'planner.tol'),
+        starts=_starts(pl.get('starts'), objective.type),
+        start_iterations=None if pl.get('start_iterations') is None else
+        _positive_int(pl['start_iterations'], 'planner.start_iterations'),
     )
     _check_formation(objective, planner)
     sm = data.get('sim') or {}
@@ -484,6 +489,18 @@ def _objective(ob, L, T, workspace, goal) -> ObjectiveSpec:
         obstacle_eta=_positive(_get(obst, 'eta', 'objective.obstacle'), 'objective.obstacle.eta'),
         obstacle_rho0=_positive(_get(obst, 'rho0', 'objective.obstacle'), 'objective.obstacle.rho0') * L,
     )
+
+
+def _starts(value, objective_type: str):
+    if value is None:
+        return None
+    if not isinstance(value, list) or not value:
+        raise ScenarioError('planner.starts', f'must be a non-empty list of {", ".join(PLANNER_STARTS)}, got {value!r}')
+    for i, name in enumerate(value):
+        _choice(name, f'planner.starts[{i}]', PLANNER_STARTS)
+        if name == 'target_path' and objective_type != 'coverage':
+            raise ScenarioError(f'planner.starts[{i}]', 'target_path needs a coverage objective (it follows the targets)')
+    return tuple(value)
 
 
 def _in_workspace(points, workspace) -> np.ndarray:

@@ -35,6 +35,10 @@ CONTROL_LAWS = {
     'paper': {'attraction': 'pointwise', 'support_pull': 0.0, 'feedforward': False, 'feedback_gain': 0.25},
 }
 
+# Multi-start candidates of the planner (README, the choices table): the method's own start, the swarm
+# heading straight for the static optimum (8.3) or goal, and ℘0 following the targets' mean path.
+PLANNER_STARTS = ('zero', 'static_goal', 'target_path')
+
 # Cost weights per objective type, for any weight a file leaves out: seed 7.2.1 (w_d = 20, w_r = 0.1,
 # w_e = 1) and seed 8.3 (w_s = 1, w_r = 0.02 with obstacles, w_e = 0.1). A weight given as 0 stays 0.
 WEIGHT_DEFAULTS = {
@@ -153,6 +157,10 @@ SCHEMA: tuple = tuple([
     Key('planner.basis', 'integer 1–64', '', 6, 'control hat functions per axis (indirect)'),
     Key('planner.max_iter', 'integer ≥ 1', '', 200, 'optimiser iteration cap'),
     Key('planner.tol', 'number > 0', '1', 1e-6, 'optimiser tolerance'),
+    Key('planner.starts', 'list of ' + ' | '.join(PLANNER_STARTS), '', Derived('all (coverage), [zero] (navigation)'),
+        'starts the planner races; the lowest J continues (target_path: coverage only)'),
+    Key('planner.start_iterations', 'integer ≥ 1', '', Derived('max(10, max_iter / 5)'),
+        'iterations each start runs before the best continues'),
     Key('sim.mode', 'lockstep | free', '', 'lockstep', 'lockstep: a tick waits for every live agent'),
     Key('sim.real_time_factor', 'number > 0', '1', 1.0, 'free mode: sim seconds per wall second'),
     Key('sim.stale_timeout', 'number > 0', 'wall s', 10.0, 'a silent agent is marked stale after this'),

@@ -23,6 +23,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from doc_msgs_py.scenario_schema import PLANNER_STARTS
+
 PATH_SPEED_FRACTION = 0.9   # of v_max: |u| = 0.9 V needs |w| ≈ 1.2 under the saturation of (6.9)
 SAMPLES = 256               # particles per start: the assignment is O(n³), 256 takes ~10 ms
 # A start needs the static optimum's shape, not its last digit: 300 L-BFGS-B iterations leave L(T_f)
@@ -111,7 +113,7 @@ def indirect_start(objective, paths: np.ndarray, ridge: float = 1e-3) -> np.ndar
 
 # ---------------------------------------------------------------- candidate starts per method
 
-START_NAMES = ('zero', 'static_goal', 'target_path')
+START_NAMES = PLANNER_STARTS          # the scenario schema's list (planner.starts)
 
 
 def start_targets(problem, names, goal_density: np.ndarray | None = None) -> dict:

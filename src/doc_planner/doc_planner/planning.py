@@ -91,7 +91,7 @@ def default_starts(scenario: Scenario) -> tuple:
     """The multi-start candidates (:mod:`doc_planner.multistart`): ``planner.starts`` if the scenario
     sets it, else all of them for coverage and the zero start alone for navigation."""
     from .multistart import START_NAMES
-    given = getattr(scenario.planner, 'starts', None)
+    given = scenario.planner.starts
     if given:
         return tuple(given)
     return START_NAMES if scenario.objective.type == 'coverage' else ('zero',)
@@ -100,7 +100,7 @@ def default_starts(scenario: Scenario) -> tuple:
 def probe_iterations(scenario: Scenario) -> int:
     """Iterations each start gets before the best continues (``planner.start_iterations``, default
     a fifth of max_iter, at least 10)."""
-    given = getattr(scenario.planner, 'start_iterations', None)
+    given = scenario.planner.start_iterations
     return int(given) if given else max(10, scenario.planner.max_iter // 5)
 
 
