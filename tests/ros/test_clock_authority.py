@@ -71,9 +71,12 @@ def test_far_future_clock_and_foreign_state_do_not_change_the_run(tmp_path, ros_
     assert ratio == pytest.approx(1.0, abs=0.02), (base['kl_goal_final'], hit['kl_goal_final'])
     assert base['messages']['rejected'] == {}, 'a clean run rejects nothing'
     rejected, by_monitor = hit['messages']['rejected'], hit['messages']['rejected_by_monitor']
-    # Every node that hears it rejects it: the monitor and each of the 2 agent hosts.
+    # Every node that hears it rejects it: the monitor and each of the 2 agent hosts. The monitor's own
+    # count is exact; a host's arrives with its next /doc/agent_stats, which a run this short may end
+    # before (seen once in CI: 2 of 3), so the total lies between the monitor's and all three.
     assert by_monitor['clock'] == {'beyond_horizon': 1, 'total': 1}
-    assert rejected['clock'] == {'beyond_horizon': 1 + AGENTS // PER_PROCESS, 'total': 1 + AGENTS // PER_PROCESS}
+    assert set(rejected['clock']) == {'beyond_horizon', 'total'}
+    assert 1 <= rejected['clock']['beyond_horizon'] == rejected['clock']['total'] <= 1 + AGENTS // PER_PROCESS
     assert by_monitor['state'] == {'foreign_topic': 1, 'total': 1}
     monitor_log = (out / 'logs' / 'monitor.log').read_text()
     assert 'rejected /clock t = 2.14748365e+09' in monitor_log and ros_node.get_name() in monitor_log, \

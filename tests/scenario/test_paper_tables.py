@@ -9,13 +9,13 @@ static deployment; Table 8.2 — doc and sgd beat every static J by > 0.8 and de
 realises ≥ 80 % of its plan's J (doc < sgd is not separable at N = 20: see that test).
 The full-scale tables (N = 500 / 100 / 250) are in the README, measured by the same command.
 
-Processes: ch7_obstacles runs one process per robot (20 processes); the other scenarios host 5
-robot nodes per process (`--agents-per-process 5`, still 4 processes gossiping over DDS). Measured
-on the loaded 2-core machine, one process per robot: 288 s for a 15-h (300-tick) run at N = 20 and
-669 s for this ch7_obstacles test (440 ticks) — each robot integrates its 60 control substeps per
-tick alone — so the 15 runs here would not fit CI's budget that way; hosting steps a process's
-robots in one vectorised call (5-11× faster per tick in bench/bench_agent_processes.py). The
-quickstart launcher test also runs one process per robot.
+Processes: every scenario hosts 5 robot nodes per process (`--agents-per-process 5`, 4 processes
+gossiping over DDS); one process per robot is tested by the launcher's killed-agent test (8 robots,
+2 h). Measured on the loaded 2-core machine, one process per robot: 288 s for a 15-h (300-tick) run
+at N = 20 and 669 s for the ch7_obstacles test (440 ticks) — each robot integrates its 60 control
+substeps per tick alone — where hosting steps a process's robots in one vectorised call (5-11×
+faster per tick in bench/bench_agent_processes.py); the whole suite took 43 min on 2026-12-16 with
+ch7_obstacles at one process per robot, about 17 min of it that one test (198 s at 5 per process, idle).
 """
 import json
 
@@ -56,8 +56,7 @@ def assert_navigates(row):
 
 @pytest.mark.parametrize('name', ['ch7_obstacles', 'ch7_formation', 'ch7_no_currents'])
 def test_navigation_reaches_the_goal_without_entering_obstacles(tmp_path, processes, name):
-    rows = compare(tmp_path, processes, name, 'doc', methods='direct' if name != 'ch7_no_currents' else 'indirect',
-                   per_process=1 if name == 'ch7_obstacles' else 5)
+    rows = compare(tmp_path, processes, name, 'doc', methods='direct' if name != 'ch7_no_currents' else 'indirect')
     assert_navigates(next(iter(rows.values())))
 
 

@@ -1,4 +1,4 @@
-"""`doc-swarm plan` writes the DESIGN §7 files; `doc-swarm score` scores given positions."""
+"""`doc-swarm plan` writes plan.npz and plan.json (README "Other commands"); `doc-swarm score` scores given positions."""
 import json
 import subprocess
 import sys

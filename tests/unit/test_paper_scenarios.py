@@ -262,7 +262,7 @@ def test_ch8_coverage_numbers():
     assert cv.heading_intervals == pytest.approx(np.array([[0.0, 0.52]]))
     assert 1.0 / np.ptp(cv.heading_intervals) == pytest.approx(1.92, abs=0.01)
     assert cv.target_speed == pytest.approx(0.2 / 3.6)                                  # v_T = 0.2 km/h
-    assert cv.sensor_range == pytest.approx(550.0)                                      # DESIGN §8, inferred
+    assert cv.sensor_range == pytest.approx(550.0)                                      # README, inferred
     w = s.objective.weights                                      # w_s = 1, w_r = 0, w_e = 0.1
     assert (w['coverage'], w['obstacle'], w['energy']) == pytest.approx((1.0, 0.0, 0.1))
     assert s.nx * s.ny == 900 and s.planner.components == 6     # X = 900, z = 6

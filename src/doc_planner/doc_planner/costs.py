@@ -13,7 +13,7 @@ Choices:
   the goal) more than 9σ from a Gaussian goal, where a larger floor would leave the cost flat.
 * Energy weighted by ℘: ∫ ℘ uᵀRu is the agents' kinetic energy (u only costs where agents are);
   the seed's (7.3) integrand w_e uᵀRu without ℘ would charge control in empty space and make J
-  depend on the workspace size (DESIGN §3).
+  depend on the workspace size (README, the choices table).
 """
 from __future__ import annotations
 

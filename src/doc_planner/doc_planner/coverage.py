@@ -6,7 +6,7 @@ Reading of the seed (documented choices)
   targets "in W"), heads θ ~ f_θ (uniform over a union of disjoint intervals, density 1/total
   length — (8.21)'s printed 1.43 rad⁻¹ does not normalise over its 1.08 rad) and moves straight at
   v_T, so by t_f its track is the segment x_T0 + s e_θ, s ∈ [0, v_T (t_f − t_0)] (8.5); the
-  DESIGN §8 anchor "3 km tracks" is this segment for v_T = 0.2 km/h over 15 h.
+  the "3 km tracks" of Table 8.1's analysis (README) is this segment for v_T = 0.2 km/h over 15 h.
 * A sensor at x detects a track iff the track meets its disc C(x, r) (8.2). For a track of length ℓ
   from o the headings that do so form the coverage cone (8.9): all headings if ‖x − o‖ ≤ r,
   else γ ± α with γ = atan2(y − y_o, x − x_o) (8.10, with atan2 for the quadrant) and
@@ -25,7 +25,7 @@ Reading of the seed (documented choices)
   :func:`target_density`), to x_T(t_f), is detected by ≥ k sensors drawn from ℘(·, t) — sensors
   can only still catch the part of the track ahead of the target. P_s(t_0) is the full-track
   coverage. ``window='full'`` scores the whole track against ℘(·, t) at every t. For the ch. 8
-  example with 100 uniform static sensors (r = 0.55 km) P_s(t_0) = 0.496 (DESIGN §8: ≈ 49 %), and
+  example with 100 uniform static sensors (r = 0.55 km) P_s(t_0) = 0.496 (README, "The paper's tables": ≈ 49 %), and
   the time mean of P_s(t_1..t_15) is 0.256 ('remaining', J_s = −3.8) or 0.496 ('full', −7.4);
   table 8.1's uniform J = −5.03 lies between the two. 'remaining' stays the default: with it the
   direct DOC plan of ch8_coverage has J = −13.82 against the seed's −13.80, and it is the reading
@@ -326,7 +326,7 @@ class CoverageTerm:
     """CostTerm for the sensing part of (8.15): value −P_s(t_k), so weight w_s > 0 rewards coverage.
 
     The seed's (8.15) prints +w_s P_s; tables 8.1/8.2 have negative J, so the term enters as
-    −w_s P_s (DESIGN §3). Arguments after ``times`` are those of :class:`TrackCoverage`.
+    −w_s P_s (README, the choices table). Arguments after ``times`` are those of :class:`TrackCoverage`.
     """
 
     name = 'coverage'

@@ -1,6 +1,6 @@
 """Direct DOC (6.1)–(6.8): a z-component GMM per plan frame, velocity recovered from continuity, SLSQP.
 
-Reading of (6.5) used here (DESIGN §3):
+Reading of (6.5) used here (README, the choices table):
 
 * Variables ζ = the GMM parameters of frames 1..K (:mod:`doc_planner.gmm`: softmax weights,
   means, Cholesky covariances with a floor ε = (½·max(dx, dy))², so Σ w = 1 and Σ ≻ εI by
