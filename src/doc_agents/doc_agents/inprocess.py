@@ -127,9 +127,10 @@ def run_scenario(scenario: Scenario, policy: str, *, agents: int | None = None, 
     """
     s = dataclasses.replace(with_agents(scenario, agents), policy=policy)
     method = method or s.planner.method
-    if policy == 'doc' and plan is None:
+    planned = policy_info(policy).planned
+    if planned and plan is None:
         plan = make_plan(s, method)
-    if policy != 'doc':
+    if not planned:
         plan = None
     goal_samples = policy_info(policy).goal_samples
     if goal_samples and s.goal is None and goal_density is None:
@@ -150,12 +151,12 @@ def run_scenario(scenario: Scenario, policy: str, *, agents: int | None = None, 
     for k, t in enumerate(times):
         if k > 0:
             sim.step(times[k - 1] / T, (t - times[k - 1]) / T)
-            if policy == 'doc':
+            if planned:
                 sim.gossip_round(t / T)
         poses = np.array([c.pose for c in cores])
         velocity_ms = np.array([c.velocity for c in cores]) * (L / T)
         last = scorer.tick(float(t), poses[:, :2] * L, velocity_ms)
-    report = _report(s, scorer, last, method if policy == 'doc' else 'none', time.perf_counter() - started)
+    report = _report(s, scorer, last, method if planned else 'none', time.perf_counter() - started)
     return InProcessResult(policy, report, np.array(scorer.history_t), np.array(scorer.history_xy),
                            plan.wall_s if plan is not None else 0.0, report['wall_time_s'],
                            dict(plan.summary) if plan is not None else {})

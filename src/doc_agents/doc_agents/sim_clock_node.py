@@ -31,7 +31,7 @@ from doc_agents.lockstep import LockstepBarrier
 from doc_msgs_py import topics
 from doc_msgs_py.roster import Roster
 from doc_msgs_py.timeouts import START_TIMEOUT_S
-from doc_msgs_py.runtime import spin_nodes
+from doc_msgs_py.runtime import publisher_names, spin_nodes
 from doc_msgs_py.codecs import DecodeError, decode_agent_state, decode_report, encode_clock
 
 DISCOVERY_PERIOD_S = 0.5
@@ -116,8 +116,7 @@ class SimClockNode(Node):
 
     def _warn_clock_rivals(self) -> None:
         """Name every other node that publishes /clock (a stray bag play or simulator), once each."""
-        rivals = {f'{i.node_namespace.rstrip("/")}/{i.node_name}'
-                  for i in self.get_publishers_info_by_topic(topics.CLOCK.name)} - {self.get_fully_qualified_name()}
+        rivals = set(publisher_names(self, topics.CLOCK.name, exclude=(self.get_fully_qualified_name(),)))
         for rival in sorted(rivals - self._clock_rivals):
             self.get_logger().warn(f'{topics.CLOCK.name} has another publisher, {rival}: only the sim_clock '
                                    'may move this run\'s time')
