@@ -77,7 +77,8 @@ def build_problem(scenario: Scenario, scaled: ScaledScenario | None = None) -> D
         terms = navigation_terms(grid, None, 0.0, w['obstacle'], w['energy'], eta=ob.obstacle_eta, rho0=rho0)
         terms.insert(0, CoverageTerm(grid, s.times, scaled_gmm(cv.target, L), cv.heading_intervals,
                                      cv.target_speed * T / L, cv.sensor_range / L, scenario.agents.count, cv.k,
-                                     weight=w['coverage']))
+                                     weight=w['coverage'], t0=0.0))   # tracks start at the scenario's t = 0,
+        # also in a remaining-horizon problem whose frames start later (doc_planner.replan)
     currents = None
     if scenario.currents:
         flow = current_velocity(grid.centres() * L, scenario.currents) * T / L
