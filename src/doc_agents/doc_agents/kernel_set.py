@@ -79,14 +79,58 @@ def implausible_row_codes(rows: np.ndarray, roster_size: int, latest_stamp: floa
     return code
 
 
+def _sorted_unique(rows: np.ndarray) -> bool:
+    """True if the ids strictly increase (a kernel set's own order: nothing to deduplicate)."""
+    return rows.shape[0] <= 1 or bool((rows[1:, ID] > rows[:-1, ID]).all())
+
+
 def newest_per_id(rows: np.ndarray) -> np.ndarray:
     """One row per id, the newest stamp (ties: lexicographic max of x, y, θ, v); sorted by id."""
-    if rows.shape[0] <= 1:
+    if _sorted_unique(rows):
         return rows.copy()
-    order = np.lexsort((rows[:, SPEED], rows[:, THETA], rows[:, Y], rows[:, X], rows[:, STAMP], rows[:, ID]))
-    ordered = rows[order]
+    # Sorting by (id, stamp) decides unless one id has two different rows with its newest stamp
+    # (only a faulty or hostile sender): then sort by the full key.
+    ordered = rows[np.lexsort((rows[:, STAMP], rows[:, ID]))]
     last_of_id = np.r_[ordered[1:, ID] != ordered[:-1, ID], True]
+    clash = (~last_of_id[:-1] & (ordered[1:, STAMP] == ordered[:-1, STAMP])
+             & (ordered[1:] != ordered[:-1]).any(axis=1))
+    if clash.any():
+        key = (rows[:, SPEED], rows[:, THETA], rows[:, Y], rows[:, X], rows[:, STAMP], rows[:, ID])
+        ordered = rows[np.lexsort(key)]
     return ordered[last_of_id]
+
+
+def _wins(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(n,) True where row a replaces row b of the same id: newer stamp, or equal stamp and
+    lexicographically larger (x, y, θ, v) — the order :func:`newest_per_id` keeps."""
+    wins = np.zeros(a.shape[0], bool)
+    undecided = np.ones(a.shape[0], bool)
+    for col in (STAMP, X, Y, THETA, SPEED):
+        wins |= undecided & (a[:, col] > b[:, col])
+        undecided &= a[:, col] == b[:, col]
+    return wins
+
+
+def merge_into(mine: np.ndarray, incoming: np.ndarray) -> tuple:
+    """(merged, changed): ``mine`` (sorted, unique ids) merged with ``incoming`` (any rows), and how
+    many ids were added or replaced. Equal to :func:`merge_rows` (a test checks), in
+    O(n + m log n) with a sort of the m incoming rows only, not of all n + m."""
+    inc = newest_per_id(incoming)
+    if mine.shape[0] == 0 or inc.shape[0] == 0:
+        return (inc if mine.shape[0] == 0 else mine), int(inc.shape[0] if mine.shape[0] == 0 else 0)
+    pos = np.searchsorted(mine[:, ID], inc[:, ID])
+    known = pos < mine.shape[0]
+    known[known] = mine[pos[known], ID] == inc[known, ID]
+    replace = np.zeros_like(known)
+    replace[known] = _wins(inc[known], mine[pos[known]])
+    changed = int(replace.sum() + (~known).sum())
+    if not changed:
+        return mine, 0
+    out = mine.copy()
+    out[pos[replace]] = inc[replace]
+    if (~known).any():
+        out = np.insert(out, pos[~known], inc[~known], axis=0)
+    return out, changed
 
 
 def merge_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -99,7 +143,8 @@ def rows_newer_than(mine: np.ndarray, theirs: np.ndarray) -> np.ndarray:
 
     This is what a push-pull partner replies with: exactly what the sender lacks.
     """
-    theirs = newest_per_id(as_rows(theirs))
+    theirs = as_rows(theirs)
+    theirs = theirs if _sorted_unique(theirs) else newest_per_id(theirs)
     if theirs.shape[0] == 0 or mine.shape[0] == 0:
         return mine.copy()
     pos = np.clip(np.searchsorted(theirs[:, ID], mine[:, ID]), 0, theirs.shape[0] - 1)
@@ -130,15 +175,6 @@ def rows_digest(rows: np.ndarray) -> tuple:
         mixed = _mix64(_mix64(ids + np.uint64(0x9E3779B97F4A7C15)) ^ stamps)
         total = np.bitwise_and(mixed.sum(dtype=np.uint64), _HASH_MASK)
     return (int(rows.shape[0]), int(total))
-
-
-def _changed_entries(old: np.ndarray, new: np.ndarray) -> int:
-    """How many rows of ``new`` (sorted, unique ids, a superset of ``old``'s ids) differ from ``old``."""
-    if old.shape[0] == 0:
-        return int(new.shape[0])
-    pos = np.clip(np.searchsorted(old[:, ID], new[:, ID]), 0, old.shape[0] - 1)
-    same = (old[pos] == new).all(axis=1)
-    return int((~same).sum())
 
 
 @dataclass
@@ -235,8 +271,7 @@ class KernelSet:
             stats.too_old, stats.from_future = int(old.sum()), int(future.sum())
             incoming = incoming[~old & ~future]
         if incoming.shape[0]:
-            merged = merge_rows(self._rows, incoming)
-            stats.updated = _changed_entries(self._rows, merged)
+            merged, stats.updated = merge_into(self._rows, incoming)
             if stats.updated:
                 self._rows = merged
                 self._version += 1

@@ -11,15 +11,49 @@ from __future__ import annotations
 import numpy as np
 
 _GRID_CHUNK = 4096          # grid points per evaluation block (bounds memory to chunk × n × 16 bytes)
+# Kernels farther than this many bandwidths from an evaluation point are left out of the sum (the
+# agents' control): each contributes less than e^{-4.5²/2} = 4.0e-5 of a kernel's peak 1/(2πc) to ℘̂
+# (see :func:`truncation_error_bound`). Measured effect on the control: README "Benchmarks".
+TRUNCATION_BANDWIDTHS = 4.5
 
 
-def kde(points, centres, bandwidth: float, mask=None, values=None):
+def truncation_error_bound(bandwidth: float, n_bandwidths: float) -> tuple:
+    """Upper bounds on |Δ℘̂| and |Δ∇℘̂| when kernels beyond r = n_bandwidths·h are left out of (5.10).
+
+    With weights w_k = 1/N_i summing to at most 1, every left-out kernel has d ≥ r, so
+    |Δ℘̂| ≤ K(r) = e^{−r²/2c}/(2πc) and, since |∇K(d)| = K(d)·d/c decreases for d ≥ h,
+    |Δ∇℘̂| ≤ K(r)·r/c (for n_bandwidths ≥ 1). Returns (density bound, gradient bound).
+    """
+    c = float(bandwidth) ** 2
+    r = float(n_bandwidths) * float(bandwidth)
+    peak = np.exp(-0.5 * r * r / c) / (2.0 * np.pi * c)
+    return peak, peak * max(r, float(bandwidth)) / c
+
+
+def near_kernels(points, centres, mask, radius: float):
+    """Indices of the kernels within ``radius`` of each point, compacted to the front.
+
+    ``points`` (B, 2), ``centres`` (B, n, 2), ``mask`` (B, n) valid entries. Returns ``index``
+    (B, m) into the n kernels and ``valid`` (B, m), m the largest count of near kernels in the
+    batch (padding entries point at kernel 0 and are invalid). A stable sort keeps the kernels'
+    order, so the sums over them add the same terms as the full sum minus the far ones.
+    """
+    d2 = ((np.asarray(centres, float) - np.asarray(points, float)[:, None, :]) ** 2).sum(axis=-1)
+    near = np.asarray(mask, bool) & (d2 <= float(radius) ** 2)
+    m = max(int(near.sum(axis=1).max(initial=0)), 1)
+    index = np.argsort(~near, axis=1, kind='stable')[:, :m]
+    return index, np.take_along_axis(near, index, axis=1)
+
+
+def kde(points, centres, bandwidth: float, mask=None, values=None, count=None):
     """℘̂ (5.10) and ∇℘̂ at ``points``.
 
     ``points`` (..., M, 2); ``centres`` (..., n, 2) kernel centres; leading axes broadcast.
     ``mask`` (..., n) bool marks the valid centres of padded batches (weights 1/N_i over the valid
     ones). ``values`` (..., n), optional, multiplies each kernel (Σ w_k v_k K: e.g. a momentum
-    density for the monitor's kernel-averaged velocity). Returns ``density`` (..., M) and
+    density for the monitor's kernel-averaged velocity). ``count`` (...,), optional: N_i of the
+    weights 1/N_i when ``centres`` holds only the kernels near the points (:func:`near_kernels`);
+    default the number of valid centres. Returns ``density`` (..., M) and
     ``gradient`` (..., M, 2). An empty kernel set gives 0.
     """
     pts = np.asarray(points, dtype=float)
@@ -31,7 +65,8 @@ def kde(points, centres, bandwidth: float, mask=None, values=None):
         weights = np.full(ctr.shape[:-1], 1.0 / max(ctr.shape[-2], 1))
     else:
         m = np.asarray(mask, dtype=float)
-        weights = m / np.maximum(m.sum(axis=-1, keepdims=True), 1.0)
+        n_i = m.sum(axis=-1, keepdims=True) if count is None else np.asarray(count, float)[..., None]
+        weights = m / np.maximum(n_i, 1.0)
     if values is not None:
         weights = weights * np.asarray(values, dtype=float)
     wk = kernel * weights[..., None, :]                                      # (..., M, n)
