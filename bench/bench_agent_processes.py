@@ -22,9 +22,9 @@ import yaml
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from doc_planner import procs  # noqa: E402
+from doc_swarm import procs  # noqa: E402
 from doc_planner.plan_io import save_plan  # noqa: E402
-from doc_planner.run_cli import agent_commands  # noqa: E402
+from doc_swarm import graph  # noqa: E402
 
 
 def rss_mb(pid: int) -> float:
@@ -66,18 +66,18 @@ def run_case(n: int, per_process: int, ticks: int, scratch: Path, domain: int) -
                         'velocity': np.zeros((4, 2, 24, 24)), 'obstacle_mask': np.zeros((24, 24), bool)}, {})
     env = procs.isolated_ros_env(domain, scratch / f'ros_{per_process}', own_home=False)
     os.environ.update({k: env[k] for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE')})
-    started = [procs.start_process('planner', procs.ros2_run_command('doc_planner', 'planner', ros_args=[
-        '-p', f'plan_file:={scratch / "plan.npz"}']), env, scratch / 'logs')]
-    agents = [procs.start_process(name, cmd, env, scratch / 'logs')
-              for name, cmd in agent_commands(path, range(n), per_process)]
+    started = [procs.start_process('planner', graph.planner(None, plan_file=scratch / 'plan.npz').command(), env,
+                                   scratch / 'logs')]
+    agents = [procs.start_process(node.name, node.command(), env, scratch / 'logs')
+              for node in graph.agents(path, range(n), per_process)]
     started += agents
     rclpy.init()
     node = rclpy.create_node('bench_watch')
     clock = []
     node.create_subscription(topics.CLOCK.msg_type, topics.CLOCK.name,
                              lambda m: clock.append((time.monotonic(), codecs.decode_clock(m))), topics.CLOCK.qos)
-    started.append(procs.start_process('sim_clock', procs.ros2_run_command('doc_agents', 'sim_clock', ros_args=[
-        '-p', f'scenario:={path}', '-p', f'expected_agents:={n}']), env, scratch / 'logs'))
+    started.append(procs.start_process('sim_clock', graph.sim_clock(path, n, wait_for_monitor=False).command(), env,
+                                       scratch / 'logs'))
     try:
         horizon = ticks * 180.0
         deadline = time.monotonic() + 600

@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Generalisation benchmark: DOC against every baseline on random scenarios (`doc-swarm generate`).
 
-Each scenario (:func:`doc_planner.generate.generate_scenario`, seeds seed0, seed0 + 1, ...) is planned
-once and run with every policy in-process (:mod:`doc_agents.inprocess`: the nodes' code, the
+Each scenario (:func:`doc_swarm.generate.generate_scenario`, seeds seed0, seed0 + 1, ...) is planned
+once and run with every policy in-process (:mod:`doc_swarm.inprocess`: the nodes' code, the
 monitor's scorer); ``--launcher K`` also runs the first K of each kind through the real launcher
 (`doc-swarm run FILE --policy doc`) and prints both reports side by side.
 
@@ -35,7 +35,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-for pkg in ('doc_msgs_py', 'doc_planner', 'doc_agents'):
+for pkg in ('doc_msgs_py', 'doc_planner', 'doc_agents', 'doc_swarm'):
     sys.path.insert(0, str(REPO / 'src' / pkg))
 
 NAV_BASELINES = ('sgd', 'assignment', 'navfn')
@@ -62,9 +62,9 @@ def policies_for(kind: str) -> tuple:
 
 def run_one(kind: str, seed: int, agents: int | None) -> dict:
     """Plan once, run every policy of ``kind``; one row of numbers (JSON-able)."""
-    from doc_agents.inprocess import make_plan, run_scenario, static_goal, with_agents
+    from doc_swarm.inprocess import make_plan, run_scenario, static_goal, with_agents
     from doc_msgs_py.scenario import parse_scenario
-    from doc_planner.generate import generate_scenario
+    from doc_swarm.generate import generate_scenario
     mapping = generate_scenario(kind, seed)
     s = with_agents(parse_scenario(mapping), agents)
     started = time.perf_counter()
@@ -196,7 +196,7 @@ def print_aggregates(agg: dict) -> None:
 
 def launcher_check(kind: str, seed: int, out: Path, per_process: str, inprocess_row: dict) -> dict:
     """The scenario through `doc-swarm run --policy doc`; report.json beside the in-process numbers."""
-    from doc_planner.generate import generate_scenario, scenario_yaml
+    from doc_swarm.generate import generate_scenario, scenario_yaml
     path = out / 'scenarios' / f'{kind}_{seed}.yaml'
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(scenario_yaml(generate_scenario(kind, seed), kind, seed))

@@ -30,7 +30,7 @@ import numpy as np
 from scipy.stats import multivariate_normal
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-for pkg in ('doc_msgs_py', 'doc_planner', 'doc_agents'):
+for pkg in ('doc_msgs_py', 'doc_planner', 'doc_agents', 'doc_swarm'):
     sys.path.insert(0, os.path.join(REPO, 'src', pkg))
 
 from doc_planner.costs import kl_divergence, navigation_terms  # noqa: E402

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from doc_planner import procs
+from doc_swarm import procs
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRATCH = Path(tempfile.mkdtemp(prefix='doc-swarm-tests-'))

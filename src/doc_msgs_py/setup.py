@@ -1,8 +1,12 @@
 """Topic registry, codecs and scenario loading for DOC swarm."""
 
+import os
+from glob import glob
+
 from setuptools import find_packages, setup
 
 PACKAGE = 'doc_msgs_py'
+HERE = os.path.dirname(os.path.abspath(__file__))
 
 setup(
     name=PACKAGE,
@@ -11,6 +15,8 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
+        # The quickstart and paper scenarios ship with the contracts so every package can find them by name.
+        ('share/' + PACKAGE + '/scenarios', sorted(os.path.relpath(p, HERE) for p in glob(os.path.join(HERE, '..', '..', 'scenarios', '*.yaml')))),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

@@ -3,22 +3,15 @@
 <package format="3">
   <name>doc_planner</name>
   <version>0.1.0</version>
-  <description>DOC swarm macroscopic planner (finite-volume PDE, costs, direct and indirect DOC, track coverage), planner and monitor nodes, doc-swarm launcher.</description>
+  <description>DOC swarm macroscopic planner: finite-volume PDE, cost terms, direct and indirect DOC, track coverage P_s, static goals, and the planner node.</description>
   <maintainer email="maintainers@doc-swarm.dev">DOC swarm maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>doc_msgs_py</exec_depend>
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
-  <exec_depend>nav_msgs</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-tqdm</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

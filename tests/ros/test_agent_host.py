@@ -3,7 +3,7 @@ import pytest
 import yaml
 
 from doc_msgs_py import codecs, topics
-from doc_planner.procs import ros2_run_command
+from doc_swarm import graph
 from tests.conftest import spin_until
 from tests.ros.test_agents_lockstep import SCENARIO
 
@@ -19,14 +19,12 @@ def test_host_runs_each_robot_as_its_own_node(tmp_path, processes, ros_node):
         ros_node.create_subscription(topics.AGENT_STATE.msg_type, topics.AGENT_STATE.resolve(robot_id=i),
                                      lambda m, i=i: states.setdefault(i, []).append(codecs.decode_agent_state(m)),
                                      topics.AGENT_STATE.qos)
-    host = processes('host', ros2_run_command('doc_agents', 'agent_host', ros_args=[
-        '-p', 'first_robot_id:=1', '-p', 'count:=3', '-p', f'scenario:={path}']))
+    host = processes('host', graph.agents(path, range(1, 4), 3)[0].command())
     # Static robots tick in milliseconds: start the clock only once this node has discovered their
     # state publishers, or the volatile states of the whole run may pass before we are matched.
     assert spin_until(ros_node, lambda: all(ros_node.count_publishers(topics.AGENT_STATE.resolve(robot_id=i)) == 1
                                             for i in (1, 2, 3)), timeout=60), host.log_tail()
-    processes('sim_clock', ros2_run_command('doc_agents', 'sim_clock', ros_args=[
-        '-p', f'scenario:={path}', '-p', 'expected_agents:=3', '-p', 'horizon:=1800.0']))
+    processes('sim_clock', graph.sim_clock(path, 3, wait_for_monitor=False, horizon=1800.0).command())
     assert spin_until(ros_node, lambda: all(states.get(i) and states[i][-1].stamp >= 1800.0 for i in (1, 2, 3)),
                       timeout=120), host.log_tail()
     assert 0 not in states                               # only the hosted ids 1..3
@@ -48,16 +46,14 @@ def test_hosted_and_standalone_robots_gossip_with_each_other(tmp_path, processes
     ros_node.create_subscription(topics.AGENT_STATS.msg_type, topics.AGENT_STATS.name,
                                  lambda m: stats.__setitem__(codecs.decode_report(m).name, codecs.decode_report(m)),
                                  topics.AGENT_STATS.qos)
-    processes('planner', ros2_run_command('doc_planner', 'planner', ros_args=['-p', f'plan_file:={_plan(tmp_path)}']))
-    common = ['-p', f'scenario:={path}', '-p', 'stats_period:=2']
-    host = processes('host', ros2_run_command('doc_agents', 'agent_host', ros_args=[
-        '-p', 'first_robot_id:=0', '-p', 'count:=3', *common]))
-    alone = processes('agent_3', ros2_run_command('doc_agents', 'agent', ros_args=[
-        '-r', '__ns:=/robot_3', '-p', 'robot_id:=3', *common]))
+    processes('planner', graph.planner(None, plan_file=_plan(tmp_path)).command())
+    host_spec, alone_spec = graph.agents(path, range(3), 3, stats_period=2) + graph.agents(path, range(3, 4), 1,
+                                                                                        stats_period=2)
+    host = processes('host', host_spec.command())
+    alone = processes('agent_3', alone_spec.command())
     assert spin_until(ros_node, lambda: all(ros_node.count_publishers(topics.AGENT_STATE.resolve(robot_id=i)) == 1
                                             for i in range(4)), timeout=60), host.log_tail()
-    processes('sim_clock', ros2_run_command('doc_agents', 'sim_clock', ros_args=[
-        '-p', f'scenario:={path}', '-p', 'expected_agents:=4']))
+    processes('sim_clock', graph.sim_clock(path, 4, wait_for_monitor=False).command())
     everyone = lambda: all(f'robot_{i}' in stats and stats[f'robot_{i}'].values['kernels_known'] == 4
                            for i in range(4))
     assert spin_until(ros_node, everyone, timeout=180), (stats, host.log_tail(), alone.log_tail())

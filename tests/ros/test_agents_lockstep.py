@@ -7,7 +7,7 @@ import yaml
 
 from doc_msgs_py import codecs, topics
 from doc_planner.plan_io import save_plan
-from doc_planner.procs import ros2_run_command
+from doc_swarm import graph
 from tests.conftest import spin_until
 
 pytestmark = pytest.mark.ros
@@ -59,16 +59,13 @@ def test_ten_agents_gossip_and_follow_the_plan(tmp_path, processes, ros_node):
                                  topics.AGENT_STATS.qos)
     ros_node.create_subscription(topics.CLOCK.msg_type, topics.CLOCK.name,
                                  lambda m: clock.__setitem__(0, codecs.decode_clock(m)), topics.CLOCK.qos)
-    processes('planner', ros2_run_command('doc_planner', 'planner', ros_args=['-p', f'plan_file:={_plan(tmp_path)}']))
-    agents = [processes(f'agent_{i}', ros2_run_command('doc_agents', 'agent', ros_args=[
-        '-r', f'__ns:=/robot_{i}', '-p', f'robot_id:={i}', '-p', f'scenario:={scenario}', '-p', 'stats_period:=5']))
-        for i in range(N)]
+    processes('planner', graph.planner(None, plan_file=_plan(tmp_path)).command())
+    agents = [processes(node.name, node.command()) for node in graph.agents(scenario, range(N), 1, stats_period=5)]
     # Start the clock once this node has discovered every state publisher (volatile QoS: a state
     # published before we are matched is not delivered to us).
     assert spin_until(ros_node, lambda: all(ros_node.count_publishers(topics.AGENT_STATE.resolve(robot_id=i)) == 1
                                             for i in range(N)), timeout=120), agents[0].log_tail()
-    clock_proc = processes('sim_clock', ros2_run_command('doc_agents', 'sim_clock', ros_args=[
-        '-p', f'scenario:={scenario}', '-p', f'expected_agents:={N}']))
+    clock_proc = processes('sim_clock', graph.sim_clock(scenario, N, wait_for_monitor=False).command())
     horizon = 3600.0
     done = lambda: clock[0] >= horizon and all(s and s[-1].stamp >= horizon for s in states.values()) \
         and len(states) == N and all(stats.get(f'robot_{i}') and stats[f'robot_{i}'].values['ticks'] >= 40

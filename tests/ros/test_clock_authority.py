@@ -13,7 +13,7 @@ from rosgraph_msgs.msg import Clock
 
 from doc_msgs_py import topics
 from doc_msgs_py.codecs import AgentState, decode_clock, encode_agent_state
-from doc_planner.procs import ros2_run_command
+from doc_swarm import graph
 from tests.conftest import DOMAIN_ID, spin_until, write_scenario
 
 pytestmark = [pytest.mark.ros, pytest.mark.scenario]
@@ -23,9 +23,8 @@ AGENTS, PER_PROCESS = 4, 2
 
 def _run(tmp_path, scenario, name, ros_node=None):
     out = tmp_path / name
-    command = ros2_run_command('doc_planner', 'doc-swarm', args=[
-        'run', str(scenario), '--agents', str(AGENTS), '--agents-per-process', str(PER_PROCESS),
-        '--out', str(out), '--domain-id', str(DOMAIN_ID)])
+    command = graph.cli_command('run', scenario, '--agents', AGENTS, '--agents-per-process', PER_PROCESS,
+                                '--out', out, '--domain-id', DOMAIN_ID)
     proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=dict(os.environ))
     try:
         return _watch(proc, out, ros_node)

@@ -20,7 +20,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
 from doc_msgs_py import codecs, topics
-from doc_planner.procs import ros2_run_command
+from doc_swarm import graph
 from tests.conftest import spin_until
 from tests.ros.test_agents_lockstep import SCENARIO, _plan
 
@@ -166,12 +166,9 @@ def test_fuzz_every_subscribed_type(tmp_path, processes, ros_node):
     foreign_pub = ros_node.create_publisher(topics.AGENT_STATE.msg_type, '/robot_7/state', topics.AGENT_STATE.qos)
     out = tmp_path / 'monitor'
     nodes = {
-        'planner': processes('planner', ros2_run_command('doc_planner', 'planner', ros_args=[
-            '-p', f'plan_file:={_plan(tmp_path)}'])),
-        'monitor': processes('monitor', ros2_run_command('doc_planner', 'monitor', ros_args=[
-            '-p', f'scenario:={path}', '-p', f'out_dir:={out}', '-p', f'expected_agents:={ROBOTS}'])),
-        'host': processes('host', ros2_run_command('doc_agents', 'agent_host', ros_args=[
-            '-p', 'first_robot_id:=0', '-p', f'count:={ROBOTS}', '-p', f'scenario:={path}', '-p', 'stats_period:=1'])),
+        'planner': processes('planner', graph.planner(None, plan_file=_plan(tmp_path)).command()),
+        'monitor': processes('monitor', graph.monitor(path, '', out, ROBOTS).command()),
+        'host': processes('host', graph.agents(path, range(ROBOTS), ROBOTS, stats_period=1)[0].command()),
     }
     clock = pubs[topics.CLOCK.name]
     # host, monitor and planner hear /clock; the monitor and this test hear /robot_0/state
@@ -293,8 +290,7 @@ def _latest(node, spec):
 
 
 def test_planner_survives_a_negative_clock(tmp_path, processes, ros_node):
-    planner = processes('planner', ros2_run_command('doc_planner', 'planner', ros_args=[
-        '-p', f'plan_file:={_plan(tmp_path)}']))
+    planner = processes('planner', graph.planner(None, plan_file=_plan(tmp_path)).command())
     _latest(ros_node, topics.PLAN)
     clock = ros_node.create_publisher(topics.CLOCK.msg_type, topics.CLOCK.name, topics.CLOCK.qos)
     assert spin_until(ros_node, lambda: clock.get_subscription_count() >= 1, timeout=30)

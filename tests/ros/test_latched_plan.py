@@ -7,7 +7,7 @@ import pytest
 
 from doc_msgs_py import codecs, topics
 from doc_planner.plan_io import save_plan
-from doc_planner.procs import ros2_run_command
+from doc_swarm import graph
 from tests.conftest import spin_until
 
 pytestmark = pytest.mark.ros
@@ -31,13 +31,11 @@ def test_late_joiner_receives_latched_plan(tmp_path, processes, ros_node):
     status = []
     ros_node.create_subscription(topics.PLANNER_STATUS.msg_type, topics.PLANNER_STATUS.name,
                                  lambda m: status.append(codecs.decode_report(m)), topics.PLANNER_STATUS.qos)
-    planner = processes('planner', ros2_run_command('doc_planner', 'planner', ros_args=[
-        '-p', f'plan_file:={plan_file}', '-p', 'plan_version:=5']))
+    planner = processes('planner', graph.planner(None, plan_file=plan_file, plan_version=5).command())
     assert spin_until(ros_node, lambda: any(s.message == 'done' for s in status), timeout=60), planner.log_tail()
 
     # Only now does the second process start: it can only get the plan through transient_local.
-    echo = processes('echo', ros2_run_command('doc_planner', 'doc-swarm',
-                                              args=['topics', 'echo', topics.PLAN.name, '--once', '--timeout', '60']))
+    echo = processes('echo', graph.cli_command('topics', 'echo', topics.PLAN.name, '--once', '--timeout', '60'))
     assert echo.popen.wait(timeout=90) == 0, echo.log_tail()
     lines = [ln for ln in echo.log_path.read_text().splitlines() if ln.startswith('{')]
     view = json.loads(lines[0])
@@ -51,8 +49,7 @@ def test_planner_failure_is_a_status_not_a_crash(tmp_path, processes, ros_node):
     status = []
     ros_node.create_subscription(topics.PLANNER_STATUS.msg_type, topics.PLANNER_STATUS.name,
                                  lambda m: status.append(codecs.decode_report(m)), topics.PLANNER_STATUS.qos)
-    planner = processes('planner', ros2_run_command('doc_planner', 'planner', ros_args=[
-        '-p', f'plan_file:={tmp_path / "missing.npz"}']))
+    planner = processes('planner', graph.planner(None, plan_file=tmp_path / 'missing.npz').command())
     assert spin_until(ros_node, lambda: any(s.level == 'error' for s in status), timeout=60), planner.log_tail()
     assert 'failed' in status[-1].message
     assert planner.poll() is None
@@ -68,8 +65,7 @@ def test_a_plan_stopped_at_its_iteration_limit_is_a_warning(tmp_path, processes,
     status = []
     ros_node.create_subscription(topics.PLANNER_STATUS.msg_type, topics.PLANNER_STATUS.name,
                                  lambda m: status.append(codecs.decode_report(m)), topics.PLANNER_STATUS.qos)
-    planner = processes('planner', ros2_run_command('doc_planner', 'planner', ros_args=[
-        '-p', f'scenario:={scenario}', '-p', f'save_dir:={tmp_path / "out"}']))
+    planner = processes('planner', graph.planner(scenario, save_dir=tmp_path / 'out').command())
     assert spin_until(ros_node, lambda: any(s.message == 'done' for s in status), timeout=120), planner.log_tail()
     done = [s for s in status if s.message == 'done'][-1]
     assert done.level == 'warn'

@@ -3,7 +3,7 @@ barrier, a report for a time not yet published is ignored, and another /clock pu
 import pytest
 
 from doc_msgs_py import codecs, topics
-from doc_planner.procs import ros2_run_command
+from doc_swarm import graph
 from tests.conftest import spin_until, write_scenario
 
 pytestmark = pytest.mark.ros
@@ -19,8 +19,7 @@ def test_foreign_robot_is_ignored_and_a_rival_clock_is_named(tmp_path, processes
     member = ros_node.create_publisher(topics.AGENT_STATE.msg_type, topics.AGENT_STATE.resolve(robot_id=3),
                                        topics.AGENT_STATE.qos)
     rival = ros_node.create_publisher(topics.CLOCK.msg_type, topics.CLOCK.name, topics.CLOCK.qos)
-    sim_clock = processes('sim_clock', ros2_run_command('doc_agents', 'sim_clock', ros_args=[
-        '-p', f'scenario:={scenario}', '-p', 'expected_agents:=1', '-p', 'start_timeout:=600.0']))
+    sim_clock = processes('sim_clock', graph.sim_clock(scenario, 1, start_timeout=600.0, wait_for_monitor=False).command())
     state = lambda t: codecs.encode_agent_state(codecs.AgentState(stamp=t, x=1.0, y=1.0, theta=0.0, speed=0.0,
                                                                    turn_rate=0.0))   # noqa: E731
     log = lambda: sim_clock.log_tail(200)   # noqa: E731

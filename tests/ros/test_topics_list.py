@@ -4,8 +4,8 @@ import subprocess
 import pytest
 
 from doc_msgs_py import topics
-from doc_planner.inspect_topics import graph_settled
-from doc_planner.procs import ros2_run_command
+from doc_swarm.inspect_topics import graph_settled
+from doc_swarm import graph
 from tests.conftest import spin_until
 
 pytestmark = pytest.mark.ros
@@ -22,7 +22,7 @@ def test_list_shows_a_running_nodes_topics(ros_node):
     ros_node.create_publisher(topics.SCORE.msg_type, topics.SCORE.name, topics.SCORE.qos)
     ros_node.create_publisher(topics.AGENT_STATE.msg_type, topics.AGENT_STATE.resolve(robot_id=7),
                               topics.AGENT_STATE.qos)
-    proc = subprocess.Popen(ros2_run_command('doc_planner', 'doc-swarm', args=['topics', 'list', '-v']),
+    proc = subprocess.Popen(graph.cli_command('topics', 'list', '-v'),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     spin_until(ros_node, lambda: proc.poll() is not None, timeout=60)      # keep our side of discovery alive
     out, err = proc.communicate(timeout=10)

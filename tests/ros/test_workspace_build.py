@@ -5,12 +5,13 @@ from pathlib import Path
 
 import pytest
 
-from doc_planner.procs import resolve_executable, ros2_run_command
+from doc_swarm.procs import resolve_executable, ros2_run_command
 
 ROOT = Path(__file__).resolve().parents[2]
 EXECUTABLES = {
-    'doc_planner': ['planner', 'monitor', 'doc-swarm'],
+    'doc_planner': ['planner'],
     'doc_agents': ['agent', 'agent_host', 'sim_clock'],
+    'doc_swarm': ['monitor', 'doc-swarm'],
 }
 
 
@@ -29,7 +30,7 @@ def test_every_console_script_is_listed():
 
 
 def test_package_manifests_are_format_3_with_real_keys():
-    for package in ('doc_msgs_py', 'doc_planner', 'doc_agents'):
+    for package in ('doc_msgs_py', 'doc_planner', 'doc_agents', 'doc_swarm'):
         root = ET.parse(ROOT / 'src' / package / 'package.xml').getroot()
         assert root.get('format') == '3'
         assert root.findtext('name') == package

@@ -5,7 +5,7 @@ import subprocess
 import pytest
 import yaml
 
-from doc_planner.procs import ros2_run_command
+from doc_swarm import graph
 from tests.ros.test_agents_lockstep import SCENARIO
 
 pytestmark = [pytest.mark.ros, pytest.mark.scenario]
@@ -15,8 +15,8 @@ def test_compare_small_navigation(tmp_path):
     path = tmp_path / 'small.yaml'
     path.write_text(yaml.safe_dump(dict(SCENARIO, planner={'method': 'indirect', 'max_iter': 60})))
     out = tmp_path / 'cmp'
-    result = subprocess.run(ros2_run_command('doc_planner', 'doc-swarm', args=[
-        'compare', str(path), '--policies', 'doc,assignment,uniform', '--repeats', '2', '--out', str(out)]),
+    result = subprocess.run(graph.cli_command('compare', path, '--policies', 'doc,assignment,uniform', '--repeats', 2,
+                                      '--out', out),
         capture_output=True, text=True, timeout=900)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-2000:]
     data = json.loads((out / 'compare.json').read_text())

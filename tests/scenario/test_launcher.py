@@ -7,14 +7,14 @@ import time
 
 import pytest
 
-from doc_planner.procs import ros2_run_command
+from doc_swarm import graph
 from tests.conftest import DOMAIN_ID, processes_referring_to, write_scenario
 
 pytestmark = [pytest.mark.ros, pytest.mark.scenario]
 
 
 def doc_swarm(*args):
-    return ros2_run_command('doc_planner', 'doc-swarm', args=list(args))
+    return graph.cli_command(*args)
 
 
 def test_quickstart_run_end_to_end(tmp_path):

@@ -21,7 +21,7 @@ import json
 
 import pytest
 
-from doc_planner.procs import ros2_run_command
+from doc_swarm import graph
 from tests.conftest import DOMAIN_ID, processes_referring_to, write_scenario
 
 pytestmark = [pytest.mark.ros, pytest.mark.scenario, pytest.mark.timeout(3000)]
@@ -36,9 +36,9 @@ def compare(tmp_path, processes, name, policies, methods='indirect', per_process
                                              **changes})
     out = tmp_path / 'cmp'
     # Its own process group, stopped at teardown even if the test times out (fixture `processes`).
-    proc = processes('compare', ros2_run_command('doc_planner', 'doc-swarm', args=[
-        'compare', str(path), '--policies', policies, '--methods', methods, '--out', str(out),
-        '--agents-per-process', str(per_process), '--domain-id', str(DOMAIN_ID)]))
+    proc = processes('compare', graph.cli_command(
+        'compare', path, '--policies', policies, '--methods', methods, '--out', out,
+        '--agents-per-process', per_process, '--domain-id', DOMAIN_ID))
     code = proc.popen.wait(timeout=2900)
     log = proc.log_path.read_text()
     assert code == 0, log[-4000:]

@@ -8,7 +8,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from doc_planner.procs import ros2_run_command
+from doc_swarm import graph
 from tests.conftest import DOMAIN_ID, processes_referring_to, write_scenario
 
 pytestmark = [pytest.mark.ros, pytest.mark.scenario]
@@ -18,8 +18,7 @@ def test_two_launchers_run_one_swarm_and_one_report_covers_every_robot(tmp_path)
     scenario = write_scenario(tmp_path, **{'agents.count': 6, 'time.horizon': 2.0, 'time.plan_dt': 0.5})
     main_out, share_out = tmp_path / 'main', tmp_path / 'share'
     common = ['--domain-id', str(DOMAIN_ID), '--agents-per-process', '3']
-    launchers = [subprocess.Popen(ros2_run_command('doc_planner', 'doc-swarm', args=[
-        command, str(scenario), '--robots', robots, '--out', str(out), *common]),
+    launchers = [subprocess.Popen(graph.cli_command(command, scenario, '--robots', robots, '--out', out, *common),
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
         for command, robots, out in (('run', '0:2', main_out), ('agents', '3:5', share_out))]
     try:

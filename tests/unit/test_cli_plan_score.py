@@ -10,7 +10,7 @@ from tests.conftest import write_scenario
 
 
 def _cli(*args, timeout=600):
-    return subprocess.run([sys.executable, '-m', 'doc_planner.cli', *args], capture_output=True, text=True,
+    return subprocess.run([sys.executable, '-m', 'doc_swarm.cli', *args], capture_output=True, text=True,
                           timeout=timeout)
 
 

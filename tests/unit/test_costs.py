@@ -159,7 +159,7 @@ def test_zero_weights_stay_zero_in_the_scenario_problem():
     """A weight of 0 in the scenario removes the term (no `or 1.0` default anywhere in planning)."""
     import dataclasses
     from doc_planner.planning import build_problem, solve_problem
-    from doc_planner.scenario_files import load_named_scenario
+    from doc_msgs_py.scenario_files import load_named_scenario
     base = load_named_scenario('quickstart')
     small = dataclasses.replace(base, nx=8, ny=8, time=dataclasses.replace(base.time, plan_dt=base.time.horizon / 3),
                                 planner=dataclasses.replace(base.planner, components=3, max_iter=1))

@@ -1,4 +1,4 @@
-"""Random scenarios (doc_planner.generate, `doc-swarm generate`): valid, deterministic, inside the
+"""Random scenarios (doc_swarm.generate, `doc-swarm generate`): valid, deterministic, inside the
 documented distribution, obstacles clear of the start/goal mass, horizon long enough.
 
 Geometry is re-checked independently here (ray-casting point-in-polygon, distance to densely
@@ -13,8 +13,8 @@ import pytest
 import yaml
 
 from doc_msgs_py.scenario import load_scenario, parse_scenario
-from doc_planner import generate
-from doc_planner.cli import main
+from doc_swarm import generate
+from doc_swarm.cli import main
 
 SEEDS = range(8)
 CASES = [(kind, seed) for kind in generate.KINDS for seed in SEEDS]

@@ -1,4 +1,4 @@
-"""The in-process runner (doc_agents.inprocess): the nodes' code without the graph.
+"""The in-process runner (doc_swarm.inprocess): the nodes' code without the graph.
 
 Checked against independent computations: KL(℘̂(T)‖g) recomputed with numpy from the runner's own
 final positions (Gaussian KDE on the cell centres, obstacle cells emptied, renormalised; g from the
@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from doc_agents.inprocess import make_plan, run_scenario
+from doc_swarm.inprocess import make_plan, run_scenario
 from doc_agents.swarm_setup import swarm_setup
 from doc_msgs_py.scenario import load_scenario
 

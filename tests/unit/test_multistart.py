@@ -86,7 +86,7 @@ def test_indirect_start_reproduces_a_translation_at_the_particles():
 
 
 def test_defaults_coverage_all_starts_navigation_zero_only():
-    from doc_planner.scenario_files import load_named_scenario
+    from doc_msgs_py.scenario_files import load_named_scenario
     assert default_starts(small_coverage()) == ms.START_NAMES
     assert default_starts(load_named_scenario('quickstart')) == ('zero',)
 

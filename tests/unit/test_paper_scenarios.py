@@ -39,7 +39,7 @@ def load(name: str) -> Scenario:
 @pytest.mark.parametrize('name', PAPER)
 def test_paper_scenario_validates_through_the_cli(name):
     path = SCENARIOS / f'{name}.yaml'
-    done = subprocess.run([sys.executable, '-m', 'doc_planner.cli', 'validate', str(path)],
+    done = subprocess.run([sys.executable, '-m', 'doc_swarm.cli', 'validate', str(path)],
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr
     assert load(name).name == name

@@ -29,7 +29,7 @@ def test_registry_properties():
 
 
 def test_cli_choices_come_from_the_registry():
-    from doc_planner import compare_cli, run_cli
+    from doc_swarm import compare_cli, run_cli
     parser = argparse.ArgumentParser()
     sub = parser.add_subparsers()
     run_cli.add_parser(sub)

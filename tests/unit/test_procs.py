@@ -1,7 +1,7 @@
 """--agents-per-process: 'auto' spreads the swarm over one process per core; integers are taken as given."""
 import pytest
 
-from doc_planner.procs import robots_per_process
+from doc_swarm.procs import robots_per_process
 
 
 @pytest.mark.parametrize('count, cores, expected', [(24, 2, 12), (25, 2, 13), (1, 2, 1), (1000, 2, 500), (5, 8, 1)])
@@ -19,7 +19,7 @@ def test_explicit_counts_and_bad_values():
 
 
 def test_robot_range_is_inclusive_and_checked():
-    from doc_planner.procs import robot_range
+    from doc_swarm.procs import robot_range
     assert robot_range(None, 24) == range(24)
     assert robot_range('250:499', 500) == range(250, 500) and robot_range('0:0', 1) == range(1)
     for bad in ('5:30', '3:2', '-1:4', 'a:b', '7'):

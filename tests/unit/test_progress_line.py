@@ -1,5 +1,5 @@
 """The launcher's progress line shows only the scores the run has."""
-from doc_planner.run_cli import progress_fields
+from doc_swarm.run_cli import progress_fields
 
 
 def test_navigation_line_has_no_coverage_and_coverage_line_no_kl():
@@ -12,7 +12,7 @@ def test_navigation_line_has_no_coverage_and_coverage_line_no_kl():
 
 def test_plan_ready_line_says_when_a_plan_stopped_early_or_is_infeasible(tmp_path):
     from doc_msgs_py.codecs import KeyValueReport
-    from doc_planner.run_cli import plan_ready_line
+    from doc_swarm.run_cli import plan_ready_line
     ok = KeyValueReport('planner', {'J': 5933.7, 'iterations': 120.0, 'feasible': 1.0}, 'ok', 'done')
     assert plan_ready_line(ok, tmp_path) == 'plan ready: J = 5933.7, 120 iterations'
     capped = KeyValueReport('planner', {'J': 8068.0, 'iterations': 200.0, 'feasible': 0.0, 'fv_residual_max': 0.31,

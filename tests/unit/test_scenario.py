@@ -138,7 +138,7 @@ def test_bad_yaml_and_missing_file(tmp_path):
 def test_cli_exits_2_on_invalid_scenario(tmp_path):
     path = tmp_path / 'invalid.yaml'
     path.write_text(yaml.safe_dump(with_change('agents.count', -3)))
-    result = subprocess.run([sys.executable, '-m', 'doc_planner.cli', 'validate', str(path)],
+    result = subprocess.run([sys.executable, '-m', 'doc_swarm.cli', 'validate', str(path)],
                             capture_output=True, text=True, timeout=60)
     assert result.returncode == 2
     assert result.stderr.strip().splitlines() == [
@@ -178,7 +178,7 @@ def test_unknown_keys_are_rejected_with_the_nearest_valid_key(path, key, hint):
 def test_cli_names_a_typo_and_exits_2(tmp_path):
     path = tmp_path / 'typo.yaml'
     path.write_text(yaml.safe_dump(with_change('control.feedforwrd', False)))
-    result = subprocess.run([sys.executable, '-m', 'doc_planner.cli', 'validate', str(path)],
+    result = subprocess.run([sys.executable, '-m', 'doc_swarm.cli', 'validate', str(path)],
                             capture_output=True, text=True, timeout=60)
     assert result.returncode == 2
     assert result.stderr.strip() == ('doc-swarm: invalid scenario: control.feedforwrd: unknown key '

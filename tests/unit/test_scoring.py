@@ -4,8 +4,8 @@ import pytest
 
 from doc_planner.currents import current_velocity
 from doc_planner.obstacles import obstacle_distance
-from doc_planner.scenario_files import load_named_scenario
-from doc_planner.scoring import SwarmScorer
+from doc_msgs_py.scenario_files import load_named_scenario
+from doc_swarm.scoring import SwarmScorer
 
 
 def test_kde_mass_leaking_into_obstacles_is_not_scored():
@@ -93,7 +93,7 @@ def test_robots_trapped_far_from_the_goal_mass():
 
 
 def test_trapped_is_distance_to_the_nearest_goal_cell():
-    from doc_planner.scoring import goal_mass_cells, trapped_robots
+    from doc_swarm.scoring import goal_mass_cells, trapped_robots
     centres = np.array([[0.0, 0.0], [1.0, 0.0], [5.0, 0.0]])
     mass = goal_mass_cells(centres, np.array([[1.0, 0.005, 0.5]]))    # 0.005 < 1 % of the peak
     np.testing.assert_array_equal(mass, [[0.0, 0.0], [5.0, 0.0]])

@@ -5,7 +5,7 @@ import pytest
 from doc_agents.swarm_setup import swarm_setup
 from doc_planner.grid import Grid
 from doc_planner.problem import DOCProblem
-from doc_planner.scenario_files import load_named_scenario
+from doc_msgs_py.scenario_files import load_named_scenario
 from doc_planner.coverage import CoverageTerm
 from doc_planner.static_goal import (MAX_ITER, load_goal_density, save_goal_density, scenario_static_goal,
                                      static_goal_density, write_static_goal)

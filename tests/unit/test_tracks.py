@@ -4,7 +4,7 @@ import pytest
 
 from doc_planner.coverage import TrackCoverage
 from doc_planner.grid import Grid
-from doc_planner.tracks import count_track_detections, sample_target_tracks
+from doc_swarm.tracks import count_track_detections, sample_target_tracks
 
 TARGET = ([0.5, 0.5], [[2.0, 2.0], [3.0, 4.0]], [np.eye(2), np.eye(2)])
 HEADINGS = [[0.0, 0.52]]

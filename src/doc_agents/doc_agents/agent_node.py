@@ -51,7 +51,7 @@ def shared_setup(scenario_name: str, policy: str, variant: str, goal_density: st
     """One SwarmSetup per process and parameter set: a host's agents share it."""
     key = (scenario_name, policy, variant, goal_density)
     if key not in _SETUPS:
-        from doc_planner.scenario_files import load_named_scenario
+        from doc_msgs_py.scenario_files import load_named_scenario
         from doc_planner.static_goal import load_goal_density
         goal = load_goal_density(goal_density) if goal_density else None
         _SETUPS[key] = swarm_setup(load_named_scenario(scenario_name), policy or None, variant, goal)

@@ -13,6 +13,8 @@ wait_for_monitor : bool lockstep: also wait for the monitor's /doc/score of each
                         so a slow scorer never misses a tick (the launcher sets it)
 roster_size : int       robots 0..roster_size-1 may join (0: the scenario's agents.count; without a
                         scenario, anyone)
+wait_for_plan : bool    hold the first tick until a valid /doc/plan is latched (the launch file starts
+                        every node at once; `doc-swarm run` starts the clock only after the plan)
 
 Agents are discovered from the graph (topics /robot_<i>/state of the closed roster,
 :class:`doc_msgs_py.roster.Roster`); nothing assumes that every robot of the roster is alive. A
@@ -32,7 +34,7 @@ from doc_msgs_py import topics
 from doc_msgs_py.roster import Roster
 from doc_msgs_py.timeouts import START_TIMEOUT_S
 from doc_msgs_py.runtime import publisher_names, spin_nodes
-from doc_msgs_py.codecs import DecodeError, decode_agent_state, decode_report, encode_clock
+from doc_msgs_py.codecs import DecodeError, decode_agent_state, decode_plan, decode_report, encode_clock
 
 DISCOVERY_PERIOD_S = 0.5
 STALE_CHECK_PERIOD_S = 0.1
@@ -53,6 +55,8 @@ class SimClockNode(Node):
         self.declare_parameter('start_timeout', START_TIMEOUT_S, d('wall s to wait for expected_agents at most'))
         self.declare_parameter('wait_for_monitor', False, d("lockstep: wait for the monitor's score of each tick"))
         self.declare_parameter('roster_size', 0, d("robots 0..roster_size-1 may join (0: scenario's agents.count)"))
+        self.declare_parameter('wait_for_plan', False, d('hold the first tick until a valid /doc/plan is latched '
+                                                         '(a launch file that starts every node at once)'))
         tick, horizon, mode, rtf, stale = self._settings()
         self._mode = mode
         monitor = self.get_parameter('wait_for_monitor').value and mode == 'lockstep'
@@ -63,6 +67,9 @@ class SimClockNode(Node):
         if monitor:
             self.create_subscription(topics.SCORE.msg_type, topics.SCORE.name, self._on_score, topics.SCORE.qos)
         self._pub = self.create_publisher(topics.CLOCK.msg_type, topics.CLOCK.name, topics.CLOCK.qos)
+        self._plan_latched = not self.get_parameter('wait_for_plan').value
+        if not self._plan_latched:
+            self.create_subscription(topics.PLAN.msg_type, topics.PLAN.name, self._on_plan, topics.PLAN.qos)
         self._subscribed = set()
         self.foreign_state_topics = 0
         self.future_reports = 0
@@ -84,7 +91,7 @@ class SimClockNode(Node):
         p = lambda name: self.get_parameter(name).value  # noqa: E731
         scenario = None
         if p('scenario'):
-            from doc_planner.scenario_files import load_named_scenario
+            from doc_msgs_py.scenario_files import load_named_scenario
             scenario = load_named_scenario(p('scenario'))
         def pick(value, fallback):
             if value:
@@ -157,11 +164,18 @@ class SimClockNode(Node):
                                throttle_duration_sec=5.0)
         return False
 
+    def _on_plan(self, msg) -> None:
+        try:
+            decode_plan(msg)
+        except DecodeError:
+            return          # a malformed plan does not start the run (agents count and drop it)
+        self._plan_latched = True
+
     def _announce_start(self) -> None:
         """Before the first tick, repeat t = 0 so agents that start late still report."""
         if self._running:
             return
-        if self._barrier.ready_to_start(time.monotonic() - self._started_wall) and \
+        if self._plan_latched and self._barrier.ready_to_start(time.monotonic() - self._started_wall) and \
                 not self._barrier.waiting_for():
             self._running = True
             self.get_logger().info(f'starting with {len(self._barrier.reported)} agents')

@@ -1,1 +1,1 @@
-"""DOC swarm macroscopic planner core, planner and monitor nodes, and the doc-swarm launcher."""
+"""DOC swarm macroscopic planner core and the planner node."""

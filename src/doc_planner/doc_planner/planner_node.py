@@ -94,7 +94,7 @@ class PlannerNode(Node):
 
     def _solve(self):
         from doc_planner.planning import solve_scenario
-        from doc_planner.scenario_files import load_named_scenario
+        from doc_msgs_py.scenario_files import load_named_scenario
         name = self.get_parameter('scenario').value
         if not name:
             raise ValueError("parameter 'scenario' (or 'plan_file') is required")

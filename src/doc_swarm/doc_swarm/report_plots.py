@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .plan_io import load_plan_arrays
+from doc_planner.plan_io import load_plan_arrays
 
 
 def _obstacle_patches(ax, scenario, L):

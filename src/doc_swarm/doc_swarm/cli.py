@@ -1,4 +1,4 @@
-"""`doc-swarm` — the DOC swarm command line (also `ros2 run doc_planner doc-swarm`).
+"""`doc-swarm` — the DOC swarm command line (also `ros2 run doc_swarm doc-swarm`).
 
 Subcommands: validate, generate, plan, run, score, compare, topics. Any subcommand given an invalid scenario
 prints one line naming the key and exits 2 before anything starts.
@@ -14,7 +14,7 @@ EXIT_INVALID_SCENARIO = 2
 
 
 def _cmd_validate(args) -> int:
-    from doc_planner.scenario_files import load_named_scenario
+    from doc_msgs_py.scenario_files import load_named_scenario
     s = load_named_scenario(args.scenario)
     print(f'{s.name}: valid ({s.agents.count} agents, {s.nx}x{s.ny} grid, {s.time.frames} frames, '
           f'{len(s.obstacles)} obstacles, objective {s.objective.type})')
@@ -31,7 +31,7 @@ def _seed(text: str) -> int:
 def _cmd_generate(args) -> int:
     from pathlib import Path
     from doc_msgs_py.scenario import parse_scenario
-    from doc_planner.generate import generate_scenario, scenario_yaml
+    from doc_swarm.generate import generate_scenario, scenario_yaml
     mapping = generate_scenario(args.kind, args.seed)
     s = parse_scenario(mapping)           # never write a file the loader would refuse
     out = Path(args.out)
@@ -48,12 +48,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser('validate', help='check a scenario file and exit (0 valid, 2 invalid)')
     p.add_argument('scenario')
     p.set_defaults(func=_cmd_validate)
-    p = sub.add_parser('generate', help='write a random valid scenario (doc_planner.generate distribution)')
+    p = sub.add_parser('generate', help='write a random valid scenario (doc_swarm.generate distribution)')
     p.add_argument('--kind', choices=('navigation', 'coverage'), required=True)
     p.add_argument('--seed', type=_seed, required=True, help='non-negative; the same seed gives the same file')
     p.add_argument('--out', required=True, help='scenario file to write')
     p.set_defaults(func=_cmd_generate)
-    from doc_planner import compare_cli, inspect_topics, plan_cli, run_cli, score_cli
+    from doc_swarm import compare_cli, inspect_topics, plan_cli, run_cli, score_cli
     compare_cli.add_parser(sub)
     plan_cli.add_parser(sub)
     run_cli.add_parser(sub)

@@ -1,7 +1,8 @@
 """`doc-swarm run SCENARIO ...` — start planner, monitor, sim_clock and the agents, run, report.
 
 Every node is its own process, started through `ros2 run <pkg> <exe> --ros-args ...` when the ros2
-CLI exists, else the same executable from the ament index. The launcher waits on readiness (the
+CLI exists, else the same executable from the ament index; which nodes, with which parameters, is
+:mod:`doc_swarm.graph`. The launcher waits on readiness (the
 latched plan, the first tick the sim_clock releases once every agent reports), never on sleeps;
 it stops every process group it started on success, failure and Ctrl-C.
 """
@@ -21,10 +22,9 @@ import yaml
 from doc_msgs_py.policies import POLICIES, policy_info
 from doc_msgs_py.scenario import parse_scenario
 
-from . import procs
-from .scenario_files import resolve_scenario_path
+from doc_msgs_py.scenario_files import resolve_scenario_path
 
-CORE_NODES = ('planner', 'monitor', 'sim_clock')
+from . import graph, procs
 
 
 class RunFailed(RuntimeError):
@@ -46,24 +46,6 @@ def resolved_scenario(args):
         if args.seed is not None:
             raw['seed'] = args.seed
     return raw, parse_scenario(raw, source=str(path))
-
-
-def agent_commands(scenario_file: Path, robots: range, per_process: int, goal_density: Path | None = None) -> list:
-    """(name, command) per agent process for the robot ids ``robots``: one node each, or `agent_host`
-    with k nodes."""
-    common = ['-p', f'scenario:={scenario_file}', *(['-p', f'goal_density:={goal_density}'] if goal_density else [])]
-    commands = []
-    for first in range(robots.start, robots.stop, per_process):
-        k = min(per_process, robots.stop - first)
-        if k == 1:
-            cmd = procs.ros2_run_command('doc_agents', 'agent', ros_args=[
-                '-r', f'__ns:=/robot_{first}', '-p', f'robot_id:={first}', *common])
-            commands.append((f'agent_{first}', cmd))
-        else:
-            cmd = procs.ros2_run_command('doc_agents', 'agent_host', ros_args=[
-                '-p', f'first_robot_id:={first}', '-p', f'count:={k}', *common])
-            commands.append((f'agents_{first}-{first + k - 1}', cmd))
-    return commands
 
 
 class Watcher:
@@ -186,11 +168,10 @@ class Launcher:
         if args.record:
             from .recorder import McapRecorder
             self.recorder = McapRecorder(self.watcher.node, self.out / 'run.mcap', include_gossip=args.record_gossip)
-        p = lambda name, value: ['-p', f'{name}:={value}']  # noqa: E731
-        planned = policy_info(s.policy).planned
-        if planned:
-            self.core['planner'] = self.start('planner', procs.ros2_run_command('doc_planner', 'planner', ros_args=[
-                *p('scenario', self.scenario_file), *p('method', method), *p('save_dir', self.out)]))
+        goal_density = self.static_goal() if policy_info(s.policy).goal_samples and s.goal is None else None
+        nodes = self.node_graph(goal_density)
+        if nodes.planner is not None:
+            self.core['planner'] = self.start_node(nodes.planner)
             print(f'planning ({method}) ...', flush=True)
 
             def planned():
@@ -200,15 +181,9 @@ class Launcher:
                 return st is not None and st.message == 'done'
             self.wait(planned, args.plan_timeout, 'the plan')
             print(plan_ready_line(self.watcher.status, self.out), flush=True)
-        self.core['monitor'] = self.start('monitor', procs.ros2_run_command('doc_planner', 'monitor', ros_args=[
-            *p('scenario', self.scenario_file), *p('method', method if planned else 'none'),
-            *p('out_dir', self.out), *p('expected_agents', s.agents.count),
-            *p('roster_timeout', float(args.start_timeout))]))
-        self.core['sim_clock'] = self.start('sim_clock', procs.ros2_run_command('doc_agents', 'sim_clock', ros_args=[
-            *p('scenario', self.scenario_file), *p('expected_agents', s.agents.count), *p('wait_for_monitor', 'true'),
-            *p('start_timeout', float(args.start_timeout))]))
-        goal_density = self.static_goal() if policy_info(s.policy).goal_samples and s.goal is None else None
-        self.start_agents(goal_density)
+        for node in nodes.core:
+            self.core[node.name] = self.start_node(node)
+        self.start_agents(nodes.agent_processes)
         self.wait(lambda: self.watcher.clock > 0, args.start_timeout, 'every agent to report (first tick)')
         started = time.monotonic()
         self._progress(lambda: self.watcher.final is not None, s.time.horizon, args.run_timeout)
@@ -218,10 +193,16 @@ class Launcher:
         (self.out / 'report.json').write_text(json.dumps(report, indent=2, sort_keys=True) + '\n')
         return report
 
-    def start_agents(self, goal_density: Path | None) -> None:
-        for name, command in agent_commands(self.scenario_file, self.robots, self.args.agents_per_process,
-                                            goal_density):
-            self.start(name, command)
+    def node_graph(self, goal_density: Path | None) -> graph.RunGraph:
+        return graph.run_graph(self.scenario, self.scenario_file, self.out, self.robots, self.args.agents_per_process,
+                               self.args.start_timeout, goal_density)
+
+    def start_node(self, node: graph.NodeSpec) -> procs.ManagedProcess:
+        return self.start(node.name, node.command())
+
+    def start_agents(self, agent_processes) -> None:
+        for node in agent_processes:
+            self.start_node(node)
         print(f'started {len(self.robots)} agents in {len(self.procs) - len(self.core)} processes; '
               f'waiting for them to report ...', flush=True)
 
@@ -229,7 +210,7 @@ class Launcher:
         """`doc-swarm agents`: this share of the swarm until the run's monitor reports its final score."""
         s, args = self.scenario, self.args
         goal_density = self.static_goal() if policy_info(s.policy).goal_samples and s.goal is None else None
-        self.start_agents(goal_density)
+        self.start_agents(self.node_graph(goal_density).agent_processes)
         self.wait(lambda: self.watcher.clock > 0, args.start_timeout, 'the run\'s first tick (its sim_clock)')
         self._progress(lambda: self.watcher.final is not None, s.time.horizon, args.run_timeout)
         return dict(self.watcher.final.values)
@@ -237,7 +218,7 @@ class Launcher:
     def static_goal(self) -> Path:
         """Goal density of the goal-sample baselines on a coverage scenario (seed 8.3), computed once
         here so the agents need not: DIR/goal_density.npz, handed to them as a parameter."""
-        from .static_goal import describe, write_static_goal
+        from doc_planner.static_goal import describe, write_static_goal
         print('computing the static goal density of the baseline (min of L at T_f, seed 8.3) ...', flush=True)
         path, summary = write_static_goal(self.scenario, self.out)
         print(describe(summary), flush=True)

@@ -15,7 +15,7 @@ What each node does, without the graph in between:
   ``doc`` robots gossip at t (:meth:`SwarmSim.gossip_round`: send, replies, all delivered before
   the next step — what ``take_pending`` achieves in the nodes); baselines do not gossip;
 * sim_clock — ticks t = k·tick, k = 0 … until t ≥ horizon;
-* monitor — :class:`doc_planner.scoring.SwarmScorer` built with the plan (None for baselines),
+* monitor — :class:`doc_swarm.scoring.SwarmScorer` built with the plan (None for baselines),
   ``tick(t, positions, velocity over ground)`` at every tick from t = 0, and the report's numbers
   as ``monitor_node`` computes them at the horizon (track Monte Carlo seeded with the scenario seed).
 
@@ -34,11 +34,11 @@ import numpy as np
 from doc_msgs_py.policies import policy_info
 from doc_msgs_py.scenario import Scenario
 from doc_planner.planning import solve_scenario
-from doc_planner.scoring import SwarmScorer
+from doc_swarm.scoring import SwarmScorer
 
-from .baselines import seeded_rng
-from .core import SwarmSim
-from .swarm_setup import swarm_setup
+from doc_agents.baselines import seeded_rng
+from doc_agents.core import SwarmSim
+from doc_agents.swarm_setup import swarm_setup
 
 
 @dataclass(frozen=True)

@@ -20,13 +20,13 @@ from scipy.spatial import cKDTree
 
 from doc_msgs_py.scenario import Scenario
 
-from .costs import KLTerm, kl_divergence
-from .currents import current_velocity
-from .kde import kde_on_grid
-from .obstacles import inside_obstacles
-from .plan_field import PlanField
-from .planning import build_problem, scale_scenario, scaled_obstacles
-from .problem import lagrangian
+from doc_planner.costs import KLTerm, kl_divergence
+from doc_planner.currents import current_velocity
+from doc_planner.kde import kde_on_grid
+from doc_planner.obstacles import inside_obstacles
+from doc_planner.plan_field import PlanField
+from doc_planner.planning import build_problem, scale_scenario, scaled_obstacles
+from doc_planner.problem import lagrangian
 
 # Where ℘̂ carries less than this fraction of its peak, û is not defined by any agent and is 0
 # (it is multiplied by ℘̂ in every cost term anyway).
@@ -200,7 +200,7 @@ class SwarmScorer:
         cv = self.scenario.objective.coverage
         if cv is None or not self.history_t:
             return 0, 0
-        from .planning import scaled_gmm
+        from doc_planner.planning import scaled_gmm
         from .tracks import count_track_detections
         n = max(r.shape[0] for r in self.history_xy)
         # Absent robots are NaN: count_track_detections drops a sensor from the pieces its missing

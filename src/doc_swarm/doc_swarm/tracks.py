@@ -18,8 +18,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .coverage import heading_intervals_array
-from .gmm import as_gmm, sample_gmm
+from doc_planner.coverage import heading_intervals_array
+from doc_planner.gmm import as_gmm, sample_gmm
 
 
 def sample_target_tracks(n: int, target_gmm, heading_intervals, rng: np.random.Generator, workspace=None):

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .scenario_files import load_named_scenario
+from doc_msgs_py.scenario_files import load_named_scenario
 
 
 def score_positions(scenario, positions: np.ndarray, seed: int | None = None) -> dict:

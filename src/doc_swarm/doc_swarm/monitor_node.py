@@ -56,7 +56,7 @@ class MonitorNode(Node):
         self.declare_parameter('seed', -1, d('track Monte Carlo seed (-1: scenario seed)'))
         self.declare_parameter('roster_timeout', START_TIMEOUT_S,
                                d('wall s after the first /clock to wait for expected_agents before scoring'))
-        from doc_planner.scenario_files import load_named_scenario
+        from doc_msgs_py.scenario_files import load_named_scenario
         self.scenario = load_named_scenario(self.get_parameter('scenario').value)
         self.tick_s = self.scenario.time.tick
         self.horizon = self.scenario.time.horizon
@@ -211,7 +211,7 @@ class MonitorNode(Node):
             self.scored_until = t
 
     def _score(self, t, states) -> None:
-        from doc_planner.scoring import SwarmScorer
+        from doc_swarm.scoring import SwarmScorer
         if self.scorer is None:
             self.scorer = SwarmScorer(self.scenario, self.plan)
             self.started_wall = time.monotonic()

@@ -1,4 +1,4 @@
-"""Find scenario files by path or by the name of one shipped with doc_planner."""
+"""Find scenario files by path or by the name of one shipped with doc_msgs_py."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -9,13 +9,13 @@ from doc_msgs_py.scenario import Scenario, ScenarioError, load_scenario
 def shipped_scenario_dir() -> Path | None:
     try:
         from ament_index_python.packages import get_package_share_directory
-        return Path(get_package_share_directory('doc_planner')) / 'scenarios'
+        return Path(get_package_share_directory('doc_msgs_py')) / 'scenarios'
     except (ImportError, LookupError, ValueError):
         return None
 
 
 def resolve_scenario_path(name_or_path: str) -> Path:
-    """A file path as given, else ``<share>/doc_planner/scenarios/<name>.yaml``."""
+    """A file path as given, else ``<share>/doc_msgs_py/scenarios/<name>.yaml``."""
     path = Path(name_or_path)
     if path.is_file():
         return path

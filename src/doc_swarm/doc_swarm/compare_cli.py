@@ -17,7 +17,8 @@ import numpy as np
 
 from doc_msgs_py.policies import POLICIES, policy_info
 
-from .procs import die_with_parent, ros2_run_command
+from . import graph
+from .procs import die_with_parent
 
 # The seed's numbers (Tables 7.1, 8.1, 8.2), keyed by scenario name → row label → {column: value}.
 SEED_TABLES = {
@@ -40,7 +41,7 @@ def cases(policies, methods):
 
 def run_case(args, policy, method, label, repeat) -> dict:
     out = Path(args.out) / f'{label}-r{repeat}'
-    cmd = ros2_run_command('doc_planner', 'doc-swarm', args=[
+    cmd = graph.cli_command(*[
         'run', args.scenario, '--policy', policy, '--seed', str(args.seed + repeat), '--out', str(out),
         '--agents-per-process', str(args.agents_per_process),
         *(['--method', method] if method else []), *(['--agents', str(args.agents)] if args.agents else []),
@@ -112,7 +113,7 @@ def bar_chart(table, path: Path, scenario_name: str) -> None:
 
 
 def cmd_compare(args) -> int:
-    from .scenario_files import load_named_scenario
+    from doc_msgs_py.scenario_files import load_named_scenario
     scenario = load_named_scenario(args.scenario)      # ScenarioError → exit 2 before anything runs
     policies = [p for p in args.policies.split(',') if p]
     for p in policies:

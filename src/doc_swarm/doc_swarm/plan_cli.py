@@ -4,8 +4,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .plan_io import save_plan
-from .scenario_files import load_named_scenario
+from doc_planner.plan_io import save_plan
+from doc_msgs_py.scenario_files import load_named_scenario
 
 
 class Progress:
@@ -28,7 +28,7 @@ class Progress:
 
 
 def cmd_static_goal(scenario, out: Path) -> int:
-    from .static_goal import describe, write_static_goal
+    from doc_planner.static_goal import describe, write_static_goal
     if scenario.objective.coverage is None:
         print(f'doc-swarm plan: --static-goal needs a coverage scenario; {scenario.name} is '
               f'{scenario.objective.type} (its sgd goal is the scenario\'s `goal`)', file=sys.stderr)
@@ -40,7 +40,7 @@ def cmd_static_goal(scenario, out: Path) -> int:
 
 
 def cmd_plan(args) -> int:
-    from .planning import solve_scenario
+    from doc_planner.planning import solve_scenario
     scenario = load_named_scenario(args.scenario)
     if args.static_goal:
         return cmd_static_goal(scenario, Path(args.out))

@@ -1,0 +1,1 @@
+"""DOC swarm bringup and tooling (the doc-swarm CLI, monitor, scoring)."""
