@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.stats import binom, multivariate_normal, poisson
 
-from doc_planner.coverage import (CoverageTerm, TrackCoverage, cone_axis, detection_probability_binomial,
+from doc_planner.coverage import (CoverageOptions, CoverageTerm, Sensing, TargetTracks, TrackCoverage, cone_axis, detection_probability_binomial,
                                   detection_probability_poisson, heading_density, target_density,
                                   track_meets_disc)
 from doc_planner.grid import Grid
@@ -16,6 +16,7 @@ TARGET = (np.array([0.4, 0.6]), np.array([[2.0, 3.0], [3.5, 2.0]]),
           np.array([[[1.0, 0.2], [0.2, 0.6]], [[0.5, 0.0], [0.0, 0.8]]]))
 HEADINGS = np.array([[0.1, 0.6], [1.2, 1.5]])
 SPEED, RANGE, N_SENSORS, K = 0.3, 0.5, 40, 2
+TRACKS, SENSING = TargetTracks(TARGET, HEADINGS, SPEED), Sensing(RANGE, K, N_SENSORS)
 
 
 def _densities():
@@ -68,7 +69,7 @@ def _monte_carlo(p, s0, rng, n_trials=40000, grid=GRID, target=TARGET, headings=
 
 @pytest.fixture(scope='module')
 def coverage():
-    return TrackCoverage(GRID, TIMES, TARGET, HEADINGS, SPEED, RANGE, N_SENSORS, K)
+    return TrackCoverage(GRID, TIMES, TRACKS, SENSING)
 
 
 @pytest.mark.parametrize('name', ['uniform', 'blob', 'rough'])
@@ -95,7 +96,7 @@ def test_gradient_matches_finite_differences(coverage):
 
 
 def test_poisson_model_gradient_and_limit(coverage):
-    poi = TrackCoverage(GRID, TIMES, TARGET, HEADINGS, SPEED, RANGE, N_SENSORS, K, model='poisson')
+    poi = TrackCoverage(GRID, TIMES, TRACKS, SENSING, CoverageOptions(model='poisson'))
     p = _densities()['blob']
     value, grad = poi.probability_and_grad(0, p)
     h = 1e-4 * p.max()
@@ -189,7 +190,7 @@ def test_ps_of_the_paper_examples_agrees_with_monte_carlo_at_several_ranges(exam
     target, headings, n, k, blob = CH8[example]
     n, k = swarm or (n, k)
     p = _ch8_density(kind, blob)
-    cov = TrackCoverage(CH8_GRID, np.arange(16.0), target, headings, 0.2, r, n, k)
+    cov = TrackCoverage(CH8_GRID, np.arange(16.0), TargetTracks(target, headings, 0.2), Sensing(r, k, n))
     s0 = 0.2 * frame                                   # km of track already travelled at t_frame (h)
     mc, se = _monte_carlo(p, s0, np.random.default_rng(int(100 * r) + frame), n_trials=40000,
                           grid=CH8_GRID, target=target, headings=headings, track_length=3.0, r=r, n_sensors=n, k=k)
@@ -200,19 +201,20 @@ def test_ps_of_the_paper_examples_agrees_with_monte_carlo_at_several_ranges(exam
 def test_remaining_window_decreases_and_full_window_is_constant_for_static_sensors():
     target, headings, n, k, _ = CH8['first']
     uniform = _ch8_density('uniform', None)
-    cov = TrackCoverage(CH8_GRID, np.arange(16.0), target, headings, 0.2, 0.55, n, k)
+    cov = TrackCoverage(CH8_GRID, np.arange(16.0), TargetTracks(target, headings, 0.2), Sensing(0.55, k, n))
     series = cov.probability_series(uniform)
     assert np.all(np.diff(series) < 0)            # less track left to detect as time runs
     # At t_f only the track's end point is left: ≥ k of N uniform sensors within r of a point well
     # inside W, each with probability πr²/|W|.
     assert series[-1] == pytest.approx(binom.sf(k - 1, n, np.pi * 0.55 ** 2 / 256.0), rel=2e-3)
-    full = TrackCoverage(CH8_GRID, np.arange(16.0), target, headings, 0.2, 0.55, n, k, window='full')
+    full = TrackCoverage(CH8_GRID, np.arange(16.0), TargetTracks(target, headings, 0.2), Sensing(0.55, k, n),
+                         CoverageOptions(window='full'))
     np.testing.assert_allclose(full.probability_series(uniform), series[0], rtol=1e-10)
 
 
 def test_coverage_term_is_minus_ps():
     p = _densities()['blob']
-    term = CoverageTerm(GRID, TIMES, TARGET, HEADINGS, SPEED, RANGE, N_SENSORS, K, weight=2.0)
+    term = CoverageTerm(GRID, TIMES, TRACKS, SENSING, weight=2.0)
     value, g_p, g_u = term.value_and_grad(1, p, np.zeros((2,) + GRID.shape))
     ps, grad = term.coverage.probability_and_grad(1, p)
     assert value == -ps and term.weight == 2.0 and term.name == 'coverage'

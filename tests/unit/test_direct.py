@@ -8,7 +8,7 @@ import pytest
 from doc_msgs_py.scenario import PolygonObstacle
 from doc_planner import fv
 from doc_planner.costs import EnergyTerm, KLTerm, ObstacleTerm, kl_divergence, navigation_terms
-from doc_planner.coverage import CoverageTerm
+from doc_planner.coverage import CoverageOptions, CoverageTerm, Sensing, TargetTracks
 from doc_planner.direct import (ContinuityFlow, DirectObjective, FormationTerm, initial_guess, plan_mixtures,
                                 solve_direct)
 from doc_planner.gmm import gmm_density
@@ -59,22 +59,23 @@ def test_flow_adjoint_matches_finite_differences_with_obstacle_currents_diffusio
     assert np.all(flow.solve(p0, p1, 2.0)['u'][:, grid.obstacle_mask()] == 0.0)
 
 
-def _small_problem():
+def _small_problem(mixture_terms=()):
     rng = np.random.default_rng(1)
     grid = Grid(0.0, 10.0, 0.0, 8.0, 12, 10, (PolygonObstacle(np.array([[4.0, 3.0], [6.0, 3.0], [6.0, 5.0], [4.0, 5.0]])),))
     times = np.linspace(0.0, 4.0, 4)
     terms = [KLTerm(_gaussian(grid, [8.0, 6.0], 1.0), grid.cell_area, weight=2.0),
              ObstacleTerm.from_grid(grid, 1.0, 1.0, 0.1), EnergyTerm(grid.cell_area, (1.0, 2.0), 1.0),
-             CoverageTerm(grid, times, ([1.0], [[3.0, 3.0]], [np.eye(2)]), [[0.0, 0.5]], 0.3, 0.5, 20, 2)]
+             CoverageTerm(grid, times, TargetTracks(([1.0], [[3.0, 3.0]], [np.eye(2)]), [[0.0, 0.5]], 0.3),
+                          Sensing(0.5, 2, 20))]
     return DOCProblem(grid, times, _gaussian(grid, [2.0, 2.0], 1.5), terms, 1.5, diffusion=0.05,
-                      currents=0.1 * rng.normal(size=(2,) + grid.shape)), rng
+                      currents=0.1 * rng.normal(size=(2,) + grid.shape), mixture_terms=mixture_terms), rng
 
 
 @pytest.mark.parametrize('fv_penalty', [0.0, 50.0])
 def test_objective_gradient_and_constraint_jacobian_match_finite_differences(fv_penalty):
-    problem, rng = _small_problem()
+    problem, rng = _small_problem([FormationTerm(2.0, 0.3)])
     floor = (0.5 * problem.grid.dx) ** 2
-    objective = DirectObjective(problem, 2, floor, FormationTerm(2.0, 0.3), speed_blocks=2, fv_penalty=fv_penalty)
+    objective = DirectObjective(problem, 2, floor, speed_blocks=2, fv_penalty=fv_penalty)
     x = initial_guess(problem, 2, floor).ravel() / objective.scale + 0.05 * rng.normal(size=objective.scale.size)
     _, grad = objective.objective(x)
     jac = objective.constraints_jacobian(x)
@@ -132,8 +133,8 @@ def test_formation_holds_an_equilateral_triangle():
     start = ([1 / 3] * 3, [[3.0, 5.0], [4.0, 5.0], [3.6, 5.6]], [np.eye(2) * 0.4] * 3)
     p0 = gmm_density(grid.centres(), *start).reshape(grid.shape)
     problem = DOCProblem(grid, np.linspace(0.0, 6.0, 7), p0 / grid.integrate(p0),
-                         [EnergyTerm(grid.cell_area, (1.0, 1.0), 0.1)], 1.0)
-    res = solve_direct(problem, initial_gmm=start, formation=FormationTerm(2.0, 5.0), max_iter=80)
+                         [EnergyTerm(grid.cell_area, (1.0, 1.0), 0.1)], 1.0, mixture_terms=[FormationTerm(2.0, 5.0)])
+    res = solve_direct(problem, initial_gmm=start, max_iter=80)
     means = plan_mixtures(res).means                     # (K, 3, 2)
     for frame in means[1:]:
         edges = [np.linalg.norm(frame[i] - frame[j]) for i, j in ((0, 1), (0, 2), (1, 2))]
@@ -145,8 +146,8 @@ def test_formation_holds_an_equilateral_triangle():
 def test_coverage_plan_improves_track_coverage_over_the_initial_deployment():
     grid = Grid(0.0, 8.0, 0.0, 8.0, 16, 16)
     times = np.linspace(0.0, 10.0, 6)
-    coverage = CoverageTerm(grid, times, ([1.0], [[2.0, 2.0]], [np.eye(2) * 0.5]), [[0.0, 0.6]], 0.2, 0.5, 20, 2,
-                            subcells=2)
+    coverage = CoverageTerm(grid, times, TargetTracks(([1.0], [[2.0, 2.0]], [np.eye(2) * 0.5]), [[0.0, 0.6]], 0.2),
+                            Sensing(0.5, 2, 20), options=CoverageOptions(subcells=2))
     p0 = _gaussian(grid, [5.5, 5.5], 1.0)
     problem = DOCProblem(grid, times, p0, [coverage, EnergyTerm(grid.cell_area, (1.0, 1.0), 0.1)], 0.5)
     res = solve_direct(problem, components=2, max_iter=40)

@@ -144,13 +144,13 @@ def test_optimality_check_detects_a_non_optimum_and_respects_bounds():
 def test_coverage_objective_through_the_indirect_method():
     """Ch. 8's objective (−w_s·P_s + energy) through the adjoint method: the plan moves the sensors
     onto the targets' tracks (P_s measured by the same TrackCoverage the term uses, before/after)."""
-    from doc_planner.coverage import CoverageTerm
+    from doc_planner.coverage import CoverageOptions, CoverageTerm, Sensing, TargetTracks
     from doc_planner.costs import EnergyTerm
     from doc_planner.gmm import gmm_density
     grid = Grid(0.0, 8.0, 0.0, 8.0, 16, 16)
     times = np.linspace(0.0, 10.0, 6)
-    coverage = CoverageTerm(grid, times, ([1.0], [[2.0, 2.0]], [np.eye(2) * 0.5]), [[0.0, 0.6]], 0.2, 0.5, 20, 2,
-                            subcells=2)
+    coverage = CoverageTerm(grid, times, TargetTracks(([1.0], [[2.0, 2.0]], [np.eye(2) * 0.5]), [[0.0, 0.6]], 0.2),
+                            Sensing(0.5, 2, 20), options=CoverageOptions(subcells=2))
     p0 = gmm_density(grid.centres(), [1.0], [[5.5, 5.5]], [np.eye(2)]).reshape(grid.shape)
     p0 /= grid.integrate(p0)
     problem = DOCProblem(grid, times, p0, [coverage, EnergyTerm(grid.cell_area, (1.0, 1.0), 0.1)], 0.5)

@@ -6,7 +6,7 @@ from doc_agents.swarm_setup import swarm_setup
 from doc_planner.grid import Grid
 from doc_planner.problem import DOCProblem
 from doc_msgs_py.scenario_files import load_named_scenario
-from doc_planner.coverage import CoverageTerm
+from doc_planner.coverage import CoverageTerm, Sensing, TargetTracks
 from doc_planner.static_goal import (MAX_ITER, load_goal_density, save_goal_density, scenario_static_goal,
                                      static_goal_density, write_static_goal)
 from doc_msgs_py.scenario import CircleObstacle
@@ -92,7 +92,7 @@ def test_converges_and_its_optimum_beats_perturbed_densities_by_monte_carlo():
     grid = Grid(0.0, 6.0, 0.0, 6.0, 12, 12)
     times = np.array([0.0, 5.0])
     target = (np.array([1.0]), np.array([[2.0, 2.0]]), np.array([[[0.3, 0.0], [0.0, 0.3]]]))
-    term = CoverageTerm(grid, times, target, [[0.0, 0.52]], 0.2, 0.5, 10, 2)
+    term = CoverageTerm(grid, times, TargetTracks(target, [[0.0, 0.52]], 0.2), Sensing(0.5, 2, 10))
     uniform = np.ones(grid.shape) / grid.integrate(np.ones(grid.shape))
     result = static_goal_density(DOCProblem(grid, times, uniform, [term], max_speed=1.0))
     assert result.success, result.message

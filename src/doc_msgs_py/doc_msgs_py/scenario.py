@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from .cost_terms import COST_TERM_NAMES, OBJECTIVES, PLANNER_METHODS, unsupported_term
 from .geometry import inside_polygon
 from .policies import POLICIES
 from .scenario_schema import CONTROL_LAWS, PLANNER_STARTS, REQUIRED, WEIGHT_DEFAULTS, Derived, default, first_unknown_key
@@ -419,7 +420,7 @@ def parse_scenario(data, source: str = '') -> Scenario:
     )
     pl = data.get('planner') or {}
     planner = PlannerSpec(
-        method=_choice(_get(pl, 'method', 'planner'), 'planner.method', ('indirect', 'direct')),
+        method=_choice(_get(pl, 'method', 'planner'), 'planner.method', PLANNER_METHODS),
         components=_positive_int(_get(pl, 'components', 'planner'), 'planner.components', 64),
         basis=_positive_int(_get(pl, 'basis', 'planner'), 'planner.basis', 64),
         max_iter=_positive_int(_get(pl, 'max_iter', 'planner'), 'planner.max_iter'),
@@ -428,7 +429,7 @@ def parse_scenario(data, source: str = '') -> Scenario:
         start_iterations=None if pl.get('start_iterations') is None else
         _positive_int(pl['start_iterations'], 'planner.start_iterations'),
     )
-    _check_formation(objective, planner)
+    _check_objective(objective, planner)
     sm = data.get('sim') or {}
     sim = SimSpec(
         mode=_choice(_get(sm, 'mode', 'sim'), 'sim.mode', ('lockstep', 'free')),
@@ -452,9 +453,9 @@ def parse_scenario(data, source: str = '') -> Scenario:
 
 
 def _objective(ob, L, T, workspace, goal) -> ObjectiveSpec:
-    kind = _choice(_get(ob, 'type', 'objective'), 'objective.type', ('navigation', 'coverage'))
+    kind = _choice(_get(ob, 'type', 'objective'), 'objective.type', OBJECTIVES)
     w_raw = _get(ob, 'weights', 'objective', {})
-    known = ('kl', 'coverage', 'obstacle', 'energy', 'formation')
+    known = COST_TERM_NAMES
     if not isinstance(w_raw, dict):
         raise ScenarioError('objective.weights', 'must be a mapping')
     weights = {k: _non_negative(w_raw.get(k, WEIGHT_DEFAULTS[kind][k]), f'objective.weights.{k}') for k in known}
@@ -522,16 +523,20 @@ def _check_means_outside(mixture: GMMSpec | None, key: str, obstacles) -> None:
             raise ScenarioError(f'{key}.gmm[{int(np.argmax(inside))}].mean', f'lies inside obstacles[{j}]')
 
 
-def _check_formation(objective: ObjectiveSpec, planner: PlannerSpec) -> None:
-    """(7.6) acts on the direct method's GMM means: a formation weight needs both."""
-    if objective.weights['formation'] <= 0:
-        return
-    if objective.formation_edge is None:
+def _check_objective(objective: ObjectiveSpec, planner: PlannerSpec) -> None:
+    """A formation weight needs its edge (7.6); every weighted term, a method and objective that
+    support it (the cost-term registry, :func:`check_cost_terms`)."""
+    if objective.weights['formation'] > 0 and objective.formation_edge is None:
         raise ScenarioError('objective.formation', 'is required when objective.weights.formation > 0')
-    if planner.method != 'direct':
-        raise ScenarioError('planner.method', f'{planner.method} cannot optimise the formation term (7.6), which acts '
-                                              'on the direct method\'s GMM means: use direct, or '
-                                              'objective.weights.formation: 0')
+    check_cost_terms(objective, planner.method)
+
+
+def check_cost_terms(objective: ObjectiveSpec, method: str) -> None:
+    """ScenarioError unless every term with a weight > 0 supports ``objective.type`` and ``method``
+    (:data:`doc_msgs_py.cost_terms.COST_TERMS`); the planner calls it with the method it solves with."""
+    problem = unsupported_term(objective.weights, objective.type, method)
+    if problem is not None:
+        raise ScenarioError(*problem)
 
 
 def load_scenario(path) -> Scenario:

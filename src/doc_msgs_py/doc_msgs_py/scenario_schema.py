@@ -10,6 +10,8 @@ from __future__ import annotations
 import difflib
 from dataclasses import dataclass
 
+from .cost_terms import COST_TERMS, OBJECTIVES, schema_meaning, weight_defaults
+
 REQUIRED = object()     # no default: the key must be given
 
 
@@ -39,12 +41,9 @@ CONTROL_LAWS = {
 # heading straight for the static optimum (8.3) or goal, and ℘0 following the targets' mean path.
 PLANNER_STARTS = ('zero', 'static_goal', 'target_path')
 
-# Cost weights per objective type, for any weight a file leaves out: seed 7.2.1 (w_d = 20, w_r = 0.1,
-# w_e = 1) and seed 8.3 (w_s = 1, w_r = 0.02 with obstacles, w_e = 0.1). A weight given as 0 stays 0.
-WEIGHT_DEFAULTS = {
-    'navigation': {'kl': 20.0, 'coverage': 0.0, 'obstacle': 0.1, 'energy': 1.0, 'formation': 0.0},
-    'coverage': {'kl': 0.0, 'coverage': 1.0, 'obstacle': 0.02, 'energy': 0.1, 'formation': 0.0},
-}
+# Cost weights per objective type, for any weight a file leaves out (a weight given as 0 stays 0): the
+# cost-term registry's defaults (:mod:`doc_msgs_py.cost_terms`).
+WEIGHT_DEFAULTS = {kind: weight_defaults(kind) for kind in OBJECTIVES}
 
 
 def _weight_default(name: str) -> Derived:
@@ -116,12 +115,8 @@ SCHEMA: tuple = tuple([
     Key('objective', 'mapping', '', REQUIRED, 'the cost the planner minimises'),
     Key('objective.type', 'navigation | coverage', '', REQUIRED, 'cost (7.3) or (8.15)'),
     Key('objective.weights', 'mapping', '', Derived('per weight'), 'cost weights (dimensionless)'),
-    Key('objective.weights.kl', 'number ≥ 0', '1', _weight_default('kl'), 'w_d: KL(℘‖g) (7.2)'),
-    Key('objective.weights.coverage', 'number ≥ 0', '1', _weight_default('coverage'), 'w_s: −P_s (8.15)'),
-    Key('objective.weights.obstacle', 'number ≥ 0', '1', _weight_default('obstacle'), 'w_r: ∫℘U_rep (5.3)'),
-    Key('objective.weights.energy', 'number ≥ 0', '1', _weight_default('energy'), 'w_e: ∫℘uᵀRu (7.3)'),
-    Key('objective.weights.formation', 'number ≥ 0', '1', _weight_default('formation'),
-        'w_S: formation error (7.6); direct method only'),
+    *[Key(f'objective.weights.{t.name}', 'number ≥ 0', '1', _weight_default(t.name), schema_meaning(t))
+      for t in COST_TERMS],
     Key('objective.obstacle.eta', 'number > 0', '1', 1.0, 'η of the planner\'s U_rep (5.3)'),
     Key('objective.obstacle.rho0', 'number > 0', 'length', 1.0, 'ρ0 of the planner\'s U_rep (5.3)'),
     Key('objective.formation.edge', 'number > 0', 'length', REQUIRED, 'equilateral triangle edge of (7.6)'),

@@ -46,6 +46,7 @@ Halving the sub-cell size or quadrupling the heading nodes changes P_s by < 2e-4
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy import fft as sfft
@@ -67,6 +68,60 @@ def heading_intervals_array(intervals) -> np.ndarray:
     if np.any(iv[order][1:, 0] < iv[order][:-1, 1]):
         raise ValueError(f'heading intervals must not overlap, got {intervals!r}')
     return iv
+
+
+@dataclass(frozen=True)
+class TargetTracks:
+    """The targets of 8.2 (module docstring): origins x_T0 ~ ``origin`` f_xT0 (GMM-like), headings
+    uniform over ``heading_intervals`` (m, 2) rad, straight at ``speed`` v_T over [``t0``, ``tf``]
+    (scenario units; None: the frame times' first / last)."""
+    origin: object
+    heading_intervals: np.ndarray
+    speed: float
+    t0: float | None = None
+    tf: float | None = None
+
+    @classmethod
+    def from_spec(cls, spec, L: float, T: float, t0: float | None = None, tf: float | None = None) -> 'TargetTracks':
+        """From a scenario's ``objective.coverage`` (SI, :class:`doc_msgs_py.scenario.CoverageSpec`) in
+        units of length L and time T."""
+        origin = (spec.target.weights, spec.target.means / L, spec.target.covs / L ** 2)
+        return cls(origin, spec.heading_intervals, spec.target_speed * T / L, t0, tf)
+
+    def spanning(self, times) -> 'TargetTracks':
+        """The same tracks with t0 / tf filled in from ``times`` where they are None."""
+        return replace(self, t0=float(times[0] if self.t0 is None else self.t0),
+                       tf=float(times[-1] if self.tf is None else self.tf))
+
+
+@dataclass(frozen=True)
+class Sensing:
+    """How tracks are detected (8.2): a sensor within ``sensor_range`` r of the target, ``k`` distinct
+    sensors needed; ``n_sensors`` N drawn from ℘ (P_s only; a Monte Carlo counts its sensors)."""
+    sensor_range: float
+    k: int
+    n_sensors: int | None = None
+
+    @classmethod
+    def from_spec(cls, spec, n_sensors: int | None, L: float) -> 'Sensing':
+        return cls(spec.sensor_range / L, int(spec.k), n_sensors)
+
+
+@dataclass(frozen=True)
+class CoverageOptions:
+    """How P_s is evaluated: ``window`` 'remaining' | 'full', ``model`` 'binomial' (8.12) | 'poisson'
+    (8.14), quadrature ``subcells`` s and ``nodes_per_interval`` (None: the defaults of
+    :class:`TrackCoverage`)."""
+    window: str = 'remaining'
+    model: str = 'binomial'
+    subcells: int | None = None
+    nodes_per_interval: object = None
+
+    def __post_init__(self):
+        if self.window not in ('remaining', 'full'):
+            raise ValueError(f"window must be 'remaining' or 'full', got {self.window!r}")
+        if self.model not in ('binomial', 'poisson'):
+            raise ValueError(f"model must be 'binomial' or 'poisson', got {self.model!r}")
 
 
 def heading_density(theta, intervals) -> np.ndarray:
@@ -183,43 +238,38 @@ def detection_probability_poisson(q, n_sensors: int, k: int):
 class TrackCoverage:
     """P_s(t_k) (module docstring) of cell densities ℘ on ``grid`` at the frame times ``times``.
 
-    ``target_gmm`` f_xT0 (GMM-like, scenario units), ``heading_intervals`` (m, 2) rad,
-    ``target_speed`` v_T, ``sensor_range`` r, ``n_sensors`` N, ``k`` detections required,
-    ``t0``/``tf`` the track's time span (default times[0], times[-1]). ``subcells`` s and
-    ``nodes_per_interval`` (default ≥ 3 and ≥ 2ℓΔθ/r, i.e. node spacing ≤ r/2 at the track's end)
-    set the quadrature. Stencil spectra are cached per frame.
+    ``tracks`` the target model (:class:`TargetTracks`, scenario units; its span defaults to
+    times[0], times[-1]), ``sensing`` r, k and N (:class:`Sensing`), ``options`` the window, model and
+    quadrature (:class:`CoverageOptions`: ``subcells`` s and ``nodes_per_interval``, default ≥ 3 and
+    ≥ 2ℓΔθ/r, i.e. node spacing ≤ r/2 at the track's end). Stencil spectra are cached per frame.
     """
 
-    def __init__(self, grid, times, target_gmm, heading_intervals, target_speed: float, sensor_range: float,
-                 n_sensors: int, k: int, t0: float | None = None, tf: float | None = None,
-                 window: str = 'remaining', model: str = 'binomial', subcells: int | None = None,
-                 nodes_per_interval=None):
-        if window not in ('remaining', 'full'):
-            raise ValueError(f"window must be 'remaining' or 'full', got {window!r}")
-        if model not in ('binomial', 'poisson'):
-            raise ValueError(f"model must be 'binomial' or 'poisson', got {model!r}")
-        if not (1 <= int(k) <= int(n_sensors)):
-            raise ValueError(f'need 1 <= k <= N, got k={k}, N={n_sensors}')
+    def __init__(self, grid, times, tracks: TargetTracks, sensing: Sensing,
+                 options: CoverageOptions = CoverageOptions()):
+        if sensing.n_sensors is None or not (1 <= int(sensing.k) <= int(sensing.n_sensors)):
+            raise ValueError(f'need 1 <= k <= N, got k={sensing.k}, N={sensing.n_sensors}')
         self.grid = grid
         self.times = np.asarray(times, float)
-        self.t0 = float(self.times[0] if t0 is None else t0)
-        self.tf = float(self.times[-1] if tf is None else tf)
-        self.r, self.n_sensors, self.k = float(sensor_range), int(n_sensors), int(k)
-        self.window, self.model = window, model
-        self.track_length = float(target_speed) * (self.tf - self.t0)
-        self.speed = float(target_speed)
-        self.intervals = heading_intervals_array(heading_intervals)
+        tracks = tracks.spanning(self.times)
+        self.t0, self.tf = tracks.t0, tracks.tf
+        self.r, self.n_sensors, self.k = float(sensing.sensor_range), int(sensing.n_sensors), int(sensing.k)
+        self.window, self.model = options.window, options.model
+        self.track_length = float(tracks.speed) * (self.tf - self.t0)
+        self.speed = float(tracks.speed)
+        self.intervals = heading_intervals_array(tracks.heading_intervals)
+        nodes_per_interval = options.nodes_per_interval
         if nodes_per_interval is None:
             widths = self.intervals[:, 1] - self.intervals[:, 0]
             nodes_per_interval = np.maximum(3, np.ceil(2.0 * self.track_length * widths / self.r)).astype(int)
         self.theta, self.theta_weights = heading_quadrature(self.intervals, nodes_per_interval)
-        self.s = int(subcells) if subcells else max(2, math.ceil(max(grid.dx, grid.dy) / (self.r / 4.0)))
+        cell = max(grid.dx, grid.dy)
+        self.s = int(options.subcells) if options.subcells else max(2, math.ceil(cell / (self.r / 4.0)))
         self.hx, self.hy = grid.dx / self.s, grid.dy / self.s
         self.fine_shape = (grid.ny * self.s, grid.nx * self.s)
         xs = grid.x_min + (np.arange(self.fine_shape[1]) + 0.5) * self.hx
         ys = grid.y_min + (np.arange(self.fine_shape[0]) + 0.5) * self.hy
         lattice = np.stack(np.meshgrid(xs, ys), -1).reshape(-1, 2)
-        g = as_gmm(target_gmm)
+        g = as_gmm(tracks.origin)
         origin_mass = gmm_density(lattice, g.weights, g.means, g.covs).reshape(self.fine_shape)
         if not origin_mass.sum() > 0:
             raise ValueError('the target start density has no mass inside the workspace')
@@ -326,16 +376,15 @@ class CoverageTerm:
     """CostTerm for the sensing part of (8.15): value −P_s(t_k), so weight w_s > 0 rewards coverage.
 
     The seed's (8.15) prints +w_s P_s; tables 8.1/8.2 have negative J, so the term enters as
-    −w_s P_s (README, the choices table). Arguments after ``times`` are those of :class:`TrackCoverage`.
+    −w_s P_s (README, the choices table). ``tracks``, ``sensing``, ``options``: as :class:`TrackCoverage`.
     """
 
     name = 'coverage'
 
-    def __init__(self, grid, times, target_gmm, heading_intervals, target_speed, sensor_range, n_sensors, k,
-                 weight: float = 1.0, **options):
+    def __init__(self, grid, times, tracks: TargetTracks, sensing: Sensing, weight: float = 1.0,
+                 options: CoverageOptions = CoverageOptions()):
         self.weight = float(weight)
-        self.coverage = TrackCoverage(grid, times, target_gmm, heading_intervals, target_speed, sensor_range,
-                                      n_sensors, k, **options)
+        self.coverage = TrackCoverage(grid, times, tracks, sensing, options)
 
     def value_and_grad(self, k, p, u):
         value, grad = self.coverage.probability_and_grad(k, p)

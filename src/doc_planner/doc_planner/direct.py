@@ -38,8 +38,8 @@ Reading of (6.5) used here (README, the choices table):
   the largest L1 between GMM and published frames from 0.43 to 0.36 and 0.25 — nowhere near
   0.02 — and raise the published J from 8509 to 8527 and 8702 (KL(℘(T)‖g) 0.87 → 1.06, 2.08
   bits). It cannot remove the smearing, so it is off.
-* Cost: J = Σ_k Δt_k L(℘_k, u_{k−1}) (problem.total_cost) + Σ_k Δt_k w_S S(μ_k) for a
-  :class:`FormationTerm` (7.6). Gradients are analytic: the GMM Jacobian, the renormalisation and
+* Cost: J = Σ_k Δt_k L(℘_k, u_{k−1}) (problem.total_cost) + Σ_k Δt_k w_S S(μ_k) for each of the
+  problem's ``mixture_terms``, e.g. a :class:`FormationTerm` (7.6). Gradients are analytic: the GMM Jacobian, the renormalisation and
   the adjoint of the Laplacian solve (tests compare them with finite differences).
 * Optimiser: scipy SLSQP (SQP with a BFGS Hessian, (6.6)–(6.8)). Means are scaled by a tenth of
   the workspace, J so that the first step is ≤ 0.05 in those units, and a box on ζ
@@ -212,13 +212,13 @@ def saturate_speed(u: np.ndarray, max_speed: float) -> np.ndarray:
 class DirectObjective:
     """x ↦ J, ∇J, speed constraints and their Jacobian for the direct method (cached per x)."""
 
-    def __init__(self, problem: DOCProblem, components: int, cov_floor: float, formation: FormationTerm | None,
-                 speed_blocks: int = 4, fv_penalty: float = 0.0):
+    def __init__(self, problem: DOCProblem, components: int, cov_floor: float, speed_blocks: int = 4,
+                 fv_penalty: float = 0.0):
         self.problem = problem
         self.fv_penalty = fv_penalty
         self.substeps = problem.fv_substeps()
         grid = problem.grid
-        self.z, self.cov_floor, self.formation = components, cov_floor, formation
+        self.z, self.cov_floor = components, cov_floor
         self.centres = grid.centres()
         self.open = (~grid.obstacle_mask()).ravel().astype(float)
         self.flow = ContinuityFlow(grid, problem.currents, problem.diffusion)
@@ -277,13 +277,18 @@ class DirectObjective:
             terms['fv_consistency'] = self._fv_penalty(density, u, g_p, g_u)
             J += terms['fv_consistency']
         g_means, f_values = None, None
-        if self.formation is not None:
-            values, grads = zip(*(self.formation.value_and_grad(m) for m in unpack_gmm(zeta, self.cov_floor).means))
-            f_values = self.formation.weight * np.array(values)
-            g_means = self.formation.weight * self.dts[:, None, None] * np.stack(grads)
-            terms[self.formation.name] = float(np.dot(self.dts, f_values))
+        if prob.mixture_terms:          # terms on the frames' mixture means, e.g. (7.6)
+            means = unpack_gmm(zeta, self.cov_floor).means                          # (K, z, 2)
+            f_values, g_means = np.zeros(self.K), np.zeros(means.shape)
+            for term in prob.mixture_terms:
+                values, grads = zip(*(term.value_and_grad(m) for m in means))
+                weighted = term.weight * np.array(values)
+                f_values += weighted
+                g_means += term.weight * self.dts[:, None, None] * np.stack(grads)
+                charged = float(np.dot(self.dts, weighted))
+                terms[term.name] = terms.get(term.name, 0.0) + charged
+                J += charged
             lag[1:] += f_values
-            J += terms[self.formation.name]
         speed = [speed_constraints(u[i], fl['pbar'], cell_area, prob.max_speed, self.blocks, self.n_blocks)
                  for i, fl in enumerate(flows)]
         self._cache_key = key
@@ -458,14 +463,13 @@ def plan_mixtures(result: PlanResult) -> GMM:
 
 
 def solve_direct(problem: DOCProblem, components: int = 6, max_iter: int = 200, tol: float = 1e-6, callback=None,
-                 initial_gmm=None, formation=None, guess=None, formation_weight: float = 1.0,
-                 speed_blocks: int = 4, fv_penalty: float = 0.0) -> PlanResult:
+                 initial_gmm=None, guess=None, speed_blocks: int = 4, fv_penalty: float = 0.0) -> PlanResult:
     """Solve the DOC problem by the direct method (module docstring) with scipy SLSQP.
 
     ``components`` z (ignored when ``initial_gmm`` is given: its component count is used);
     ``tol`` is SLSQP's ftol on the scaled J (module docstring); ``callback(iteration, J)`` after
     every iteration; ``speed_blocks`` per axis for the speed constraints;
-    ``formation`` a :class:`FormationTerm` or an edge length a (then weight ``formation_weight``);
+    ``problem.mixture_terms`` (e.g. a :class:`FormationTerm`) are charged on the frames' mixture means;
     ``guess`` see :func:`initial_guess`. ``result.x`` holds ζ of frames 1..K (see
     :func:`plan_mixtures`); ``result.extra``: J_initial, cov_floor, components, frames, nfev,
     max_speed_raw (largest unsaturated |u| over cells with mass ≥ 5e-5), saturated_mass (mean over
@@ -484,10 +488,8 @@ def solve_direct(problem: DOCProblem, components: int = 6, max_iter: int = 200, 
     grid = problem.grid
     if initial_gmm is not None:
         components = as_gmm(initial_gmm).components
-    if formation is not None and not isinstance(formation, FormationTerm):
-        formation = FormationTerm(float(formation), formation_weight)
     cov_floor = (0.5 * max(grid.dx, grid.dy)) ** 2
-    objective = DirectObjective(problem, components, cov_floor, formation, speed_blocks, fv_penalty)
+    objective = DirectObjective(problem, components, cov_floor, speed_blocks, fv_penalty)
     zeta0 = initial_guess(problem, components, cov_floor, initial_gmm, guess)
     bounds = objective.bounds()
     x0 = np.clip(zeta0.ravel() / objective.scale, bounds.lb, bounds.ub)
@@ -566,10 +568,15 @@ def _gmm_cost(problem, objective, x) -> tuple:
     """(J, terms) on the optimiser's own GMM frames and their saturated flows (the J_gmm diagnostic)."""
     density, velocity, _ = objective.plan(x)
     J, terms, _ = total_cost(problem, density, velocity)
-    if objective.formation is not None:
-        terms[objective.formation.name] = objective.forward(x)['terms'][objective.formation.name]
-        J += terms[objective.formation.name]
+    for name in _mixture_names(problem):
+        terms[name] = objective.forward(x)['terms'][name]
+        J += terms[name]
     return float(J), terms
+
+
+def _mixture_names(problem: DOCProblem) -> list:
+    """Names of the problem's mixture terms, once each, in order."""
+    return list(dict.fromkeys(t.name for t in problem.mixture_terms))
 
 
 def track_frames(problem: DOCProblem, flow: ContinuityFlow, frames: np.ndarray) -> tuple:
@@ -600,14 +607,15 @@ def track_frames(problem: DOCProblem, flow: ContinuityFlow, frames: np.ndarray) 
 def _published(problem: DOCProblem, objective: DirectObjective, x) -> dict:
     """The plan published for iterate x (:func:`track_frames`) with J, terms and L re-evaluated on it.
 
-    The formation term (7.6) is defined on the GMM means only; it is added as the optimiser has it.
+    Mixture terms (e.g. the formation error (7.6)) are defined on the GMM means only; they are added
+    as the optimiser has them.
     """
     state = objective.forward(x)
     density, velocity, mismatch = track_frames(problem, objective.flow, state['density'])
     J, terms, lag = total_cost(problem, density, velocity)
-    if objective.formation is not None:
-        terms[objective.formation.name] = state['terms'][objective.formation.name]
-        J += terms[objective.formation.name]
+    for name in _mixture_names(problem):
+        terms[name] = state['terms'][name]
+        J += terms[name]
         lag[1:] += state['f_values']
     return dict(density=density, velocity=velocity, J=float(J), terms=terms, lagrangian=lag, fv_mismatch=mismatch)
 

@@ -169,6 +169,9 @@ def solve_indirect(problem: DOCProblem, basis_size=8, max_iter: int = 200, tol: 
     ``callback(iteration, J)`` is called after each iteration. ``x0`` warm-starts (e.g. replanning);
     default zero control. ``result.extra`` holds J_initial, basis_size, n_basis, substeps, nfev.
     """
+    if problem.mixture_terms:       # the registry's validation keeps them away (doc_msgs_py.cost_terms)
+        raise ValueError(f'the indirect method cannot optimise {[t.name for t in problem.mixture_terms]}: '
+                         'they act on the direct method\'s mixture means')
     start = time.perf_counter()
     objective = IndirectObjective(problem, basis_size, cfl)
     x_start = np.zeros(objective.size) if x0 is None else np.asarray(x0, float).ravel()

@@ -14,7 +14,8 @@ import numpy as np
 
 from doc_msgs_py.scenario import CircleObstacle, GMMSpec, PolygonObstacle, Scenario
 
-from .costs import KLTerm, kl_divergence, navigation_terms
+from .cost_registry import build_terms, check_method
+from .costs import KLTerm, kl_divergence
 from .currents import current_velocity
 from .gmm import gmm_density
 from .grid import Grid
@@ -65,27 +66,15 @@ def build_problem(scenario: Scenario, scaled: ScaledScenario | None = None) -> D
     """The DOCProblem of a scenario (navigation (7.3) or coverage (8.15)) in scenario units."""
     s = scaled or scale_scenario(scenario)
     L, T, grid = s.L, s.T, s.grid
-    w = scenario.objective.weights
-    ob = scenario.objective
-    rho0 = ob.obstacle_rho0 / L
-    if ob.type == 'navigation':
-        terms = navigation_terms(grid, s.goal_density, w['kl'], w['obstacle'], w['energy'],
-                                 eta=ob.obstacle_eta, rho0=rho0)
-    else:
-        from .coverage import CoverageTerm
-        cv = ob.coverage
-        terms = navigation_terms(grid, None, 0.0, w['obstacle'], w['energy'], eta=ob.obstacle_eta, rho0=rho0)
-        terms.insert(0, CoverageTerm(grid, s.times, scaled_gmm(cv.target, L), cv.heading_intervals,
-                                     cv.target_speed * T / L, cv.sensor_range / L, scenario.agents.count, cv.k,
-                                     weight=w['coverage'], t0=0.0))   # tracks start at the scenario's t = 0,
-        # also in a remaining-horizon problem whose frames start later (doc_planner.replan)
+    terms, mixture_terms = build_terms(scenario, s)     # the cost-term registry (doc_planner.cost_registry)
     currents = None
     if scenario.currents:
         flow = current_velocity(grid.centres() * L, scenario.currents) * T / L
         currents = flow.T.reshape(2, grid.ny, grid.nx)
     sigma = scenario.agents.noise_sigma * np.sqrt(T) / L
     return DOCProblem(grid=grid, times=s.times, initial_density=s.initial_density, terms=terms,
-                      max_speed=scenario.agents.speed * T / L, diffusion=0.5 * sigma ** 2, currents=currents)
+                      max_speed=scenario.agents.speed * T / L, diffusion=0.5 * sigma ** 2, currents=currents,
+                      mixture_terms=mixture_terms)
 
 
 def default_starts(scenario: Scenario) -> tuple:
@@ -116,6 +105,7 @@ def _solver(scenario: Scenario, problem: DOCProblem, method: str):
     """(solve(start, max_iter, callback) -> PlanResult, how to continue from a result) for the method;
     ``start`` is a :func:`multistart.start_targets` entry (None: the method's default start)."""
     from . import multistart
+    check_method(scenario, method)      # ScenarioError if a weighted term does not support the method
     pl = scenario.planner
     if method == 'indirect':
         from .indirect import IndirectObjective, solve_indirect
@@ -129,16 +119,12 @@ def _solver(scenario: Scenario, problem: DOCProblem, method: str):
         return solve, lambda result: dict(x0=result.x)
     if method == 'direct':
         from .direct import solve_direct
-        edge, w_formation = scenario.objective.formation_edge, scenario.objective.weights['formation']
-        # a zero weight means no formation term (not a default of 1)
-        formation = None if edge is None or w_formation == 0 else edge / scenario.units.length
 
         def solve(start, max_iter, callback, guess=None):
             if start is not None:
                 guess = multistart.direct_guess(problem, start, pl.components)
             return solve_direct(problem, components=pl.components, max_iter=max_iter, tol=pl.tol,
-                                callback=callback, formation=formation, formation_weight=w_formation,
-                                guess=guess)
+                                callback=callback, guess=guess)
         return solve, lambda result: dict(guess=np.asarray(result.x).reshape(problem.n_intervals, -1))
     raise ValueError(f"method must be 'indirect' or 'direct', got {method!r}")
 

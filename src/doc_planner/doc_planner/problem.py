@@ -9,7 +9,9 @@ it; ℘_0 is given, so it carries no cost (a control cannot change it). L(t_0) i
 evaluated with the control of interval 0, so plots of L(t) start at t_0. There is no terminal
 cost φ (the seed's navigation and coverage costs have none).
 
-L(t) = Σ_terms weight · value(℘, u): see :class:`CostTerm`.
+L(t) = Σ_terms weight · value(℘, u): see :class:`CostTerm`; the direct method adds the terms on its
+mixture means (:class:`MixtureTerm`). Which terms a scenario has, and which methods support them:
+the cost-term registry (:mod:`doc_planner.cost_registry`).
 """
 from __future__ import annotations
 
@@ -37,6 +39,19 @@ class CostTerm(Protocol):
         ...
 
 
+@runtime_checkable
+class MixtureTerm(Protocol):
+    """A running-cost term on the means μ (z, 2) of a frame's Gaussian mixture — defined only for the
+    direct method's variables (e.g. the formation error (7.6)); it enters L(t_k), k ≥ 1, with +weight."""
+
+    name: str
+    weight: float
+
+    def value_and_grad(self, means: np.ndarray) -> tuple[float, np.ndarray]:
+        """Value and d value/dμ (z, 2)."""
+        ...
+
+
 @dataclass
 class DOCProblem:
     """One planning problem, in the caller's consistent units (e.g. km and h)."""
@@ -48,6 +63,7 @@ class DOCProblem:
     max_speed: float               # |u| <= max_speed everywhere
     diffusion: float = 0.0         # ν in (3.4), length²/time
     currents: np.ndarray | None = None   # (2, ny, nx) additive drift at cell centres (7.2.2), not a control
+    mixture_terms: Sequence[MixtureTerm] = ()   # terms on the direct method's mixture means (direct only)
 
     def __post_init__(self):
         self.times = np.asarray(self.times, dtype=float)
@@ -141,6 +157,19 @@ def lagrangian(terms: Sequence[CostTerm], k: int, p: np.ndarray, u: np.ndarray):
         d_p += term.weight * g_p
         d_u += term.weight * g_u
     return total, per_term, d_p, d_u
+
+
+def lagrangian_value(terms, k: int, p: np.ndarray, u: np.ndarray):
+    """L(t_k) = Σ weight·value and the per-term dict, without derivatives (evaluation, e.g. the
+    monitor's): a term's ``value(k, p, u)`` if it has one (an evaluation-only term), else the value
+    of its ``value_and_grad``."""
+    total, per_term = 0.0, {}
+    for term in terms:
+        value = term.value(k, p, u) if hasattr(term, 'value') else term.value_and_grad(k, p, u)[0]
+        weighted = term.weight * float(value)
+        total += weighted
+        per_term[term.name] = per_term.get(term.name, 0.0) + weighted
+    return total, per_term
 
 
 def fv_residual(problem: DOCProblem, density: np.ndarray, velocity: np.ndarray) -> np.ndarray:

@@ -3,7 +3,9 @@
 From the true agent positions and controls: the centralised KDE ℘̂ on the planner's grid (5.10),
 KL(℘̂‖g) (7.2), KL(℘̂‖℘*(t)), obstacle violations, and at the plan frame times the Lagrangian
 L(t_k) of the planner's own cost terms evaluated on (℘̂, û), so the running J = Σ dt_k L(t_k) uses
-the planner's quadrature and is directly comparable with the plan's J. û is the kernel-weighted
+the planner's quadrature and is directly comparable with the plan's J. The terms are the plan's own
+(:func:`doc_planner.cost_registry.scored_terms`): a term on the direct method's mixture means, the
+formation error (7.6), is evaluated on the means of a z-component EM fit of ℘̂. û is the kernel-weighted
 (Nadaraya–Watson) average of the agents' controls: their velocity over ground minus the current
 ν(x_i) (7.8), since the planner's u is the velocity relative to the flow. At the end, the track-detection Monte
 Carlo of tables 8.1/8.2 on the recorded positions, and (navigation scenarios) the robots trapped away
@@ -26,7 +28,8 @@ from doc_planner.kde import kde_on_grid
 from doc_planner.obstacles import inside_obstacles
 from doc_planner.plan_field import PlanField
 from doc_planner.planning import build_problem, scale_scenario, scaled_obstacles
-from doc_planner.problem import lagrangian
+from doc_planner.cost_registry import scored_terms
+from doc_planner.problem import lagrangian_value
 
 # Where ℘̂ carries less than this fraction of its peak, û is not defined by any agent and is 0
 # (it is multiplied by ℘̂ in every cost term anyway).
@@ -73,6 +76,7 @@ class SwarmScorer:
         s = self.scenario
         self.scaled = scale_scenario(s)
         self.problem = build_problem(s, self.scaled)
+        self.terms = scored_terms(s, self.problem)    # the plan's terms, mixture terms on a fit of ℘̂
         self.L, self.T = s.units.length, s.units.time
         self.grid = self.scaled.grid
         self.bandwidth = s.agents.kde_bandwidth / self.L
@@ -136,7 +140,7 @@ class SwarmScorer:
         if k is not None:
             control = velocity_ms - current_velocity(xy * self.L, self.scenario.currents)
             u = self.velocity_field(xy, control * self.T / self.L, raw)
-            L_k, per_term, _, _ = lagrangian(self.problem.terms, k, p, u)
+            L_k, per_term = lagrangian_value(self.terms, k, p, u)
             self.frame_lagrangian[k] = (L_k, per_term)
             out['lagrangian'] = L_k
             sensing = next((t for t in self.problem.terms if t.name == 'coverage'), None)
@@ -200,7 +204,7 @@ class SwarmScorer:
         cv = self.scenario.objective.coverage
         if cv is None or not self.history_t:
             return 0, 0
-        from doc_planner.planning import scaled_gmm
+        from doc_planner.coverage import Sensing, TargetTracks
         from .tracks import count_track_detections
         n = max(r.shape[0] for r in self.history_xy)
         # Absent robots are NaN: count_track_detections drops a sensor from the pieces its missing
@@ -210,7 +214,6 @@ class SwarmScorer:
             positions[i, :r.shape[0]] = r / self.L
         times = np.array(self.history_t) / self.T
         x_min, x_max, y_min, y_max = (v / self.L for v in self.scenario.workspace)
-        return count_track_detections(positions, times, cv.targets_mc, scaled_gmm(cv.target, self.L),
-                                      cv.heading_intervals, cv.target_speed * self.T / self.L,
-                                      cv.sensor_range / self.L, cv.k, times[0] if times.size else 0.0,
-                                      self.problem.times[-1], rng, workspace=(x_min, x_max, y_min, y_max))
+        tracks = TargetTracks.from_spec(cv, self.L, self.T, times[0] if times.size else 0.0, self.problem.times[-1])
+        return count_track_detections(positions, times, tracks, Sensing.from_spec(cv, None, self.L), cv.targets_mc,
+                                      rng, workspace=(x_min, x_max, y_min, y_max))

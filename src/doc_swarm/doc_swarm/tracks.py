@@ -18,15 +18,15 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from doc_planner.coverage import heading_intervals_array
+from doc_planner.coverage import Sensing, TargetTracks, heading_intervals_array
 from doc_planner.gmm import as_gmm, sample_gmm
 
 
-def sample_target_tracks(n: int, target_gmm, heading_intervals, rng: np.random.Generator, workspace=None):
-    """Track origins (n, 2) from f_xT0 (rejection-sampled inside ``workspace`` = (x_min, x_max, y_min,
-    y_max) when given) and headings (n,) uniform over the union of the intervals."""
-    g = as_gmm(target_gmm)
-    iv = heading_intervals_array(heading_intervals)
+def sample_target_tracks(n: int, tracks: TargetTracks, rng: np.random.Generator, workspace=None):
+    """Track origins (n, 2) from f_xT0 = ``tracks.origin`` (rejection-sampled inside ``workspace`` =
+    (x_min, x_max, y_min, y_max) when given) and headings (n,) uniform over the union of the intervals."""
+    g = as_gmm(tracks.origin)
+    iv = heading_intervals_array(tracks.heading_intervals)
     chunks, have = [], 0
     for _ in range(10000):
         pts = sample_gmm(g, max(2 * (n - have), 64), rng)
@@ -56,16 +56,21 @@ def _positions_at(sensor_positions: np.ndarray, sensor_times: np.ndarray, times:
     return (1.0 - frac) * sensor_positions[idx] + frac * sensor_positions[idx + 1]
 
 
-def count_track_detections(sensor_positions, sensor_times, n_targets: int, target_gmm, heading_intervals,
-                           target_speed: float, sensor_range: float, k: int, t0: float, tf: float,
+def count_track_detections(sensor_positions, sensor_times, tracks: TargetTracks, sensing: Sensing, n_targets: int,
                            rng: np.random.Generator, workspace=None, return_counts: bool = False):
     """(detected, total) target tracks out of ``n_targets`` sampled ones (module docstring).
 
     ``sensor_positions`` (T, N, 2) sampled at ``sensor_times`` (T,) increasing, or (N, 2) static
-    (then ``sensor_times`` is ignored). ``workspace`` (x_min, x_max, y_min, y_max) conditions the
-    origins on the ROI. With ``return_counts`` also returns the number of distinct detecting
-    sensors per track (n_targets,).
+    (then ``sensor_times`` is ignored). ``tracks`` the target model with its span [t0, tf] set
+    (:class:`doc_planner.coverage.TargetTracks`), ``sensing`` r and k (its N is not used: the sensors
+    are the positions' columns). ``workspace`` (x_min, x_max, y_min, y_max) conditions the origins on
+    the ROI. With ``return_counts`` also returns the number of distinct detecting sensors per track
+    (n_targets,).
     """
+    if tracks.t0 is None or tracks.tf is None:
+        raise ValueError('count_track_detections needs the tracks\' span: TargetTracks(..., t0=, tf=)')
+    t0, tf, target_speed = float(tracks.t0), float(tracks.tf), float(tracks.speed)
+    sensor_range, k = float(sensing.sensor_range), int(sensing.k)
     pos = np.asarray(sensor_positions, float)
     if pos.ndim == 2:
         pos = pos[None]
@@ -75,7 +80,7 @@ def count_track_detections(sensor_positions, sensor_times, n_targets: int, targe
         if s_times.size != pos.shape[0] or np.any(np.diff(s_times) <= 0):
             raise ValueError('sensor_times must be increasing with one entry per position sample')
     n_sensors = pos.shape[1]
-    origins, headings = sample_target_tracks(int(n_targets), target_gmm, heading_intervals, rng, workspace)
+    origins, headings = sample_target_tracks(int(n_targets), tracks, rng, workspace)
     velocity = target_speed * np.column_stack([np.cos(headings), np.sin(headings)])     # (M, 2)
     inner = s_times[(s_times > t0) & (s_times < tf)]
     breaks = np.concatenate([[t0], inner, [tf]])
