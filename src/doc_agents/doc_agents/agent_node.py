@@ -40,6 +40,7 @@ from doc_msgs_py.codecs import (AgentState, DecodeError, KernelMessage, KeyValue
                                 encode_kernel_message, encode_report)
 
 from .dynamics import wrap_angle
+from .external_agent import ExternalRunner, make_drive
 from .gossip import GossipMessage, neighbourhood_cell
 from .kernel_set import IMPLAUSIBLE, ROW_WIDTH, implausible_row_codes
 from .swarm_setup import SwarmSetup, swarm_setup
@@ -112,6 +113,9 @@ class AgentNode(Node):
                                      self._on_plan_velocity, topics.PLAN_VELOCITY.qos)
         if own_clock:
             self.create_subscription(topics.CLOCK.msg_type, topics.CLOCK.name, self._on_clock, topics.CLOCK.qos)
+        # agents.dynamics external: odometry in, cmd_vel out, no own integration (doc_agents.external_agent)
+        self.drive = make_drive(self)
+        self._external = ExternalRunner(self, [self], lambda: self.clock.now) if self.drive and own_clock else None
         self._update_cells()
         self.publish_state()
 
@@ -251,6 +255,9 @@ class AgentNode(Node):
     def _on_clock(self, msg) -> None:
         t = self.clock.accept(msg)      # None: not the run's next tick (counted, warned)
         if t is None:
+            return
+        if self._external is not None:
+            self._external.on_tick(t)
             return
         if t > self.t:
             self.take_pending_gossip()

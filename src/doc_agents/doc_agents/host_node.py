@@ -24,6 +24,7 @@ from doc_msgs_py.runtime import GuardedClock, spin_nodes
 
 from .agent_node import AgentNode
 from .core import step_cores
+from .external_agent import ExternalRunner
 from .gossip import VARIANTS
 from .host_radio import HostRadio
 
@@ -62,6 +63,7 @@ def hosted_nodes() -> list:
     # One clock authority per host; its first robot reports the rejections (counted once per host).
     clock = GuardedClock.for_scenario(host, agents[0].setup.scenario)
     agents[0].clock = clock
+    external = ExternalRunner(host, agents, lambda: clock.now) if agents[0].drive else None
 
     def on_clock(msg):
         t = clock.accept(msg)       # None: not the run's next tick (counted, warned)
@@ -69,7 +71,10 @@ def hosted_nodes() -> list:
             return
         radio.take_pending()
         radio.flush()               # what arrived since the last hand-over is merged before the step
-        step_together(agents, t)
+        if external is not None:
+            external.on_tick(t)     # odometry in, commands out (doc_agents.external_agent)
+        else:
+            step_together(agents, t)
 
     host.create_subscription(topics.CLOCK.msg_type, topics.CLOCK.name, on_clock, topics.CLOCK.qos)
     host.get_logger().info(f'hosting robots {first}..{first + count - 1}, stepped together')

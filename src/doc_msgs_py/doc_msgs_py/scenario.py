@@ -19,7 +19,7 @@ import yaml
 from .cost_terms import COST_TERM_NAMES, OBJECTIVES, PLANNER_METHODS, unsupported_term
 from .geometry import inside_polygon
 from .policies import POLICIES
-from .scenario_schema import CONTROL_LAWS, PLANNER_STARTS, REQUIRED, WEIGHT_DEFAULTS, Derived, default, first_unknown_key
+from .scenario_schema import CONTROL_LAWS, DYNAMICS, PLANNER_STARTS, REQUIRED, WEIGHT_DEFAULTS, Derived, default, first_unknown_key
 
 LENGTH_UNITS = {'m': 1.0, 'km': 1000.0}
 TIME_UNITS = {'s': 1.0, 'min': 60.0, 'h': 3600.0}
@@ -101,6 +101,7 @@ class AgentSpec:
     kde_bandwidth: float     # m, √c
     lookahead: float         # s, δt of (5.1)
     max_kernel_age: float    # s, kernels older than this are dropped
+    dynamics: str = 'embedded'   # embedded | external (odom in, cmd_vel out)
 
 
 @dataclass(frozen=True)
@@ -387,6 +388,7 @@ def parse_scenario(data, source: str = '') -> Scenario:
         kde_bandwidth=_positive(_get(ag, 'kde_bandwidth', 'agents'), 'agents.kde_bandwidth') * L,
         lookahead=_non_negative(_get(ag, 'lookahead', 'agents'), 'agents.lookahead') * T,
         max_kernel_age=_positive(_get(ag, 'max_kernel_age', 'agents', horizon / T), 'agents.max_kernel_age') * T,
+        dynamics=_choice(_get(ag, 'dynamics', 'agents'), 'agents.dynamics', DYNAMICS),
     )
 
     initial = _gmm(_get(data, 'initial', ''), 'initial', L, workspace)

@@ -37,6 +37,9 @@ CONTROL_LAWS = {
     'paper': {'attraction': 'pointwise', 'support_pull': 0.0, 'feedforward': False, 'feedback_gain': 0.25},
 }
 
+# Who moves the robots (README "External dynamics"): the agent itself, or odometry/cmd_vel.
+DYNAMICS = ('embedded', 'external')
+
 # Multi-start candidates of the planner (README, the choices table): the method's own start, the swarm
 # heading straight for the static optimum (8.3) or goal, and ℘0 following the targets' mean path.
 PLANNER_STARTS = ('zero', 'static_goal', 'target_path')
@@ -100,6 +103,9 @@ SCHEMA: tuple = tuple([
     Key('agents.lookahead', 'number ≥ 0', 'time', 0.0, 'δt of the prediction (5.1)'),
     Key('agents.max_kernel_age', 'number > 0', 'time', Derived('time.horizon'),
         'kernels older than this are dropped (capped at 40 ticks)'),
+    Key('agents.dynamics', ' | '.join(DYNAMICS), '', 'embedded',
+        'embedded: each agent integrates its own model; external: it reads /robot_<i>/odom and publishes '
+        '/robot_<i>/cmd_vel (the swarm_sim node, a simulator or real robots move it)'),
     Key('initial', 'mapping', '', REQUIRED, 'initial density ℘0'),
     *_gmm_keys('initial', 'initial density ℘0'),
     Key('goal', 'mapping', '', Derived('none; required for navigation'), 'goal density g'),
