@@ -22,5 +22,6 @@ setup(
         'agent = doc_agents.agent_node:main',
         'agent_host = doc_agents.host_node:main',
         'sim_clock = doc_agents.sim_clock_node:main',
+        'swarm_sim = doc_agents.swarm_sim_node:main',
     ]},
 )
