@@ -167,9 +167,9 @@ HEADER = len(codecs.PLAN_HEADER) + 4   # 4 frames
     (lambda m: _set(m, HEADER, -1.0), codecs.DensityError, 'negative density'),
     (lambda m: setattr(m, 'data', list(m.data[:HEADER]) + [2 * v for v in m.data[HEADER:]]),
      codecs.DensityError, 'integrates to'),
-    (lambda m: _set(m, 7, 0.0), codecs.FieldError, 'strictly increasing'),
+    (lambda m: _set(m, len(codecs.PLAN_HEADER) + 1, 0.0), codecs.FieldError, 'strictly increasing'),
     (lambda m: _set(m, 0, 9.0), codecs.FieldError, 'unsupported format'),
-    (lambda m: _set(m, 3, -5.0), codecs.FieldError, 'empty workspace'),
+    (lambda m: _set(m, codecs.PLAN_HEADER.index('x_max'), -5.0), codecs.FieldError, 'empty workspace'),
     (lambda m: setattr(m.layout.dim[1], 'size', 10 ** 6), codecs.SizeError, 'absurd size'),
 ])
 def test_malformed_plan_rejected(mutate, error, words):

@@ -6,7 +6,8 @@ the problem; no decoder ever returns a silently wrong value. All quantities are 
 Wire formats (std_msgs/Float64MultiArray keeps ``data[:layout.data_offset]`` as a header):
 
 * density plan — dims ``t, y, x`` (sizes K+1, ny, nx; row-major strides); header
-  ``[format=1, plan_version, x_min, x_max, y_min, y_max, t_0 … t_K]`` (m, s); data after the header is
+  ``[format=1, plan_version, planner_id, x_min, x_max, y_min, y_max, t_0 … t_K]`` (m, s; planner_id:
+  the run's planner, 0 = unnamed, see README "Faults"); data after the header is
   ℘*(x, t_k) in 1/m² at cell centres (cell i, j centred at x_min + (j + ½)dx, y_min + (i + ½)dy).
 * plan velocity — dims ``interval, component, y, x`` (sizes K, 2, ny, nx); the plan's header
   (same grid, times and plan_version as the density plan it belongs to); data the planner's control
@@ -34,7 +35,8 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 FORMAT_VERSION = 1.0
-PLAN_HEADER = ('format', 'plan_version', 'x_min', 'x_max', 'y_min', 'y_max')
+PLAN_HEADER = ('format', 'plan_version', 'planner_id', 'x_min', 'x_max', 'y_min', 'y_max')
+MAX_PLANNER_ID = 2 ** 53
 KERNEL_HEADER = ('format', 'kind', 'sender_id', 'dest_id', 'sender_x', 'sender_y', 'stamp', 'digest_count',
                  'digest_hash')
 MAX_DIGEST_HASH = 2 ** 53
@@ -116,6 +118,7 @@ class DensityPlan:
     y_max: float
     density: np.ndarray      # (K+1, ny, nx)
     version: int = 0
+    planner_id: int = 0      # which run's planner made it (0: not named)
 
     @property
     def nx(self) -> int:
@@ -170,7 +173,8 @@ def _checked_layout(msg: Float64MultiArray, labels, what: str):
 def _encode_plan_array(plan, labels, values) -> Float64MultiArray:
     """The plan header (format, version, grid bounds, times) followed by ``values`` with dims ``labels``."""
     values = np.asarray(values, dtype=float)
-    header = [FORMAT_VERSION, float(plan.version), plan.x_min, plan.x_max, plan.y_min, plan.y_max]
+    header = [FORMAT_VERSION, float(plan.version), float(plan.planner_id), plan.x_min, plan.x_max, plan.y_min,
+              plan.y_max]
     msg = Float64MultiArray()
     msg.layout.dim = _dims(labels, values.shape)
     msg.layout.data_offset = len(header) + len(plan.times)
@@ -200,14 +204,17 @@ def _decode_plan_header(header: np.ndarray, n_times: int, what: str) -> dict:
     version = header[1]
     if version != int(version) or version < 0:
         raise FieldError(f'{what}: plan_version must be a non-negative integer, got {version!r}')
-    x_min, x_max, y_min, y_max = header[2:6]
+    planner_id = header[2]
+    if planner_id != int(planner_id) or not 0 <= planner_id < MAX_PLANNER_ID:
+        raise FieldError(f'{what}: planner_id must be an integer in [0, 2^53), got {planner_id!r}')
+    x_min, x_max, y_min, y_max = header[3:7]
     if not (x_max > x_min and y_max > y_min):
         raise FieldError(f'{what}: empty workspace x=[{x_min}, {x_max}], y=[{y_min}, {y_max}]')
-    times = header[6:]
+    times = header[7:]
     if np.any(np.diff(times) <= 0):
         raise FieldError(f'{what}: times must be strictly increasing, got {times.tolist()}')
     return dict(times=times.copy(), x_min=float(x_min), x_max=float(x_max), y_min=float(y_min),
-                y_max=float(y_max), version=int(version))
+                y_max=float(y_max), version=int(version), planner_id=int(planner_id))
 
 
 def decode_plan(msg: Float64MultiArray) -> DensityPlan:
@@ -238,10 +245,12 @@ class PlanVelocity:
     y_max: float
     velocity: np.ndarray
     version: int = 0
+    planner_id: int = 0
 
     def belongs_to(self, plan: DensityPlan) -> bool:
-        """Same version, grid and times as ``plan``."""
-        return (self.version == plan.version and self.velocity.shape[2:] == plan.density.shape[1:]
+        """Same version, planner, grid and times as ``plan``."""
+        return (self.version == plan.version and self.planner_id == plan.planner_id
+                and self.velocity.shape[2:] == plan.density.shape[1:]
                 and self.velocity.shape[0] + 1 == plan.density.shape[0]
                 and np.allclose(self.times, plan.times)
                 and np.allclose([self.x_min, self.x_max, self.y_min, self.y_max],
@@ -452,3 +461,62 @@ def decode_report(msg: DiagnosticArray, required=()) -> KeyValueReport:
     if missing:
         raise FieldError(f'report {status.name!r}: missing keys {missing}')
     return KeyValueReport(name=status.name, values=values, level=level, message=status.message)
+
+
+# ---------------------------------------------------------------- density estimate (replanning)
+
+ESTIMATE_HEADER = ('format', 't', 'agents_alive', 'agents_lost', 'x_min', 'x_max', 'y_min', 'y_max')
+
+
+@dataclass(frozen=True)
+class DensityEstimate:
+    """The monitor's ℘̂ (KDE of the robots heard at tick ``t``, on the plan grid's cell centres,
+    1/m², integrating to 1) and how many robots it is made of; SI."""
+
+    t: float
+    x_min: float
+    x_max: float
+    y_min: float
+    y_max: float
+    density: np.ndarray      # (ny, nx)
+    agents_alive: int
+    agents_lost: int
+
+
+def encode_density_estimate(estimate: DensityEstimate) -> Float64MultiArray:
+    values = np.asarray(estimate.density, dtype=float)
+    header = [FORMAT_VERSION, float(estimate.t), float(estimate.agents_alive), float(estimate.agents_lost),
+              estimate.x_min, estimate.x_max, estimate.y_min, estimate.y_max]
+    msg = Float64MultiArray()
+    msg.layout.dim = _dims(('y', 'x'), values.shape)
+    msg.layout.data_offset = len(header)
+    msg.data = np.concatenate([header, values.ravel()]).tolist()
+    return msg
+
+
+def decode_density_estimate(msg: Float64MultiArray) -> DensityEstimate:
+    """Layout ``y, x`` with the ESTIMATE_HEADER; t ≥ 0, counts non-negative integers, at least one
+    robot alive, a non-empty workspace, ℘̂ ≥ 0 integrating to 1 (DENSITY_TOLERANCE)."""
+    dims = msg.layout.dim
+    if len(dims) == 2:
+        _check_plan_sizes(1, int(dims[0].size), int(dims[1].size), 'estimate')
+    header, density = _checked_layout(msg, ('y', 'x'), 'estimate')
+    if header.size != len(ESTIMATE_HEADER):
+        raise LayoutError(f'estimate: header must hold {ESTIMATE_HEADER}, got {header.size} values')
+    if header[0] != FORMAT_VERSION:
+        raise FieldError(f'estimate: unsupported format {header[0]!r}')
+    t, alive, lost = header[1:4]
+    if t < 0:
+        raise FieldError(f'estimate: negative time {t!r}')
+    if not _is_integral([alive, lost]) or alive < 1 or lost < 0:
+        raise FieldError(f'estimate: robot counts must be integers, alive >= 1, lost >= 0; got {alive!r}, {lost!r}')
+    x_min, x_max, y_min, y_max = (float(v) for v in header[4:8])
+    if not (x_max > x_min and y_max > y_min):
+        raise FieldError(f'estimate: empty workspace x=[{x_min}, {x_max}], y=[{y_min}, {y_max}]')
+    area = (x_max - x_min) / density.shape[1] * (y_max - y_min) / density.shape[0]
+    if density.min() * area < -DENSITY_TOLERANCE:
+        raise DensityError(f'estimate: negative density {density.min():.3g} 1/m²')
+    mass = float(density.sum()) * area
+    if abs(mass - 1.0) > DENSITY_TOLERANCE:
+        raise DensityError(f'estimate: integrates to {mass:.9g}, not 1')
+    return DensityEstimate(float(t), x_min, x_max, y_min, y_max, density.copy(), int(alive), int(lost))

@@ -8,6 +8,9 @@ out_dir : str          where report.json and trajectory.npz go ('' : don't write
 expected_agents : int  robots to wait for before the first score; robots are discovered, not listed
 roster_timeout : float wall s after the first /clock to wait for them (default 120, the sim_clock's)
 seed : int             Monte Carlo seed for the track detections (default: the scenario's)
+publish_estimate : bool  publish ℘̂ of each scored tick on /doc/estimate (for the planner's ``replan``)
+planner_id : int       the run's planner id: plans with another planner_id in their header are rejected
+                       (``plan.foreign_planner``); 0 takes any (README "Faults")
 
 Robots are discovered from the graph: the state topics of the closed roster 0..agents.count−1
 (:class:`doc_msgs_py.roster.Roster`); any other state topic is ignored and counted. /clock passes the
@@ -15,7 +18,7 @@ clock authority (:class:`doc_msgs_py.runtime.GuardedClock`): only the sim_clock'
 the monitor's time; a state stamped beyond it (more than ``ClockGuard.max_step_ticks`` ticks, or
 past the horizon) is rejected. Every rejection — the monitor's and, from /doc/agent_stats, the
 agents' — is in report.json under ``messages.rejected.<topic>.<reason>``. A second /doc/plan
-publisher is warned about by name (a well-formed plan of a higher version would be adopted).
+publisher is warned about by name; with ``planner_id`` set, only plans stamped with it are scored.
 
 Tick t is scored once every live robot reported it; a robot is lost when its newest state lags
 the clock by two ticks (the sim_clock could only have advanced without it) or when it has not
@@ -38,8 +41,8 @@ from doc_msgs_py import topics
 from doc_msgs_py.roster import Roster
 from doc_msgs_py.runtime import GuardedClock, publisher_names, spin_nodes
 from doc_msgs_py.timeouts import START_TIMEOUT_S
-from doc_msgs_py.codecs import (DecodeError, KeyValueReport, decode_agent_state, decode_plan, decode_report,
-                                encode_report)
+from doc_msgs_py.codecs import (DecodeError, DensityEstimate, KeyValueReport, decode_agent_state, decode_plan,
+                                decode_report, encode_density_estimate, encode_report)
 
 LOST_AFTER_TICKS = 2
 STATES_KEPT = 16
@@ -54,6 +57,8 @@ class MonitorNode(Node):
         self.declare_parameter('out_dir', '', d('directory for report.json and trajectory.npz'))
         self.declare_parameter('expected_agents', 0, d('agents the launcher started (report only)'))
         self.declare_parameter('seed', -1, d('track Monte Carlo seed (-1: scenario seed)'))
+        self.declare_parameter('publish_estimate', False, d('publish p_hat of every scored tick on /doc/estimate'))
+        self.declare_parameter('planner_id', 0, d("the run's planner id (0: any plan)"))
         self.declare_parameter('roster_timeout', START_TIMEOUT_S,
                                d('wall s after the first /clock to wait for expected_agents before scoring'))
         from doc_msgs_py.scenario_files import load_named_scenario
@@ -81,6 +86,9 @@ class MonitorNode(Node):
         self.waiting_since = None         # (pending tick, wall time it became the one waited on)
         self.done = False
         self._score_pub = self.create_publisher(topics.SCORE.msg_type, topics.SCORE.name, topics.SCORE.qos)
+        self._estimate_pub = self.create_publisher(topics.ESTIMATE.msg_type, topics.ESTIMATE.name,
+                                                   topics.ESTIMATE.qos) \
+            if self.get_parameter('publish_estimate').value else None
         self.create_subscription(topics.CLOCK.msg_type, topics.CLOCK.name, self._on_clock, topics.CLOCK.qos)
         self.create_subscription(topics.PLAN.msg_type, topics.PLAN.name, self._on_plan, topics.PLAN.qos)
         self.create_subscription(topics.AGENT_STATS.msg_type, topics.AGENT_STATS.name, self._on_stats,
@@ -143,10 +151,20 @@ class MonitorNode(Node):
             self._reject('plan', 'malformed')
             self.get_logger().error(f'rejected plan: {exc}', throttle_duration_sec=2.0)
             return
+        expected = self.get_parameter('planner_id').value
+        if expected and plan.planner_id != expected:
+            n = self._reject('plan', 'foreign_planner')
+            self.get_logger().warn(f'rejected plan v{plan.version} of planner_id {plan.planner_id} (this run\'s is '
+                                   f'{expected}; {n} so far)', throttle_duration_sec=2.0)
+            return
         self.counts['plans'] += 1
         if self.plan is None or plan.version > self.plan.version:
             self.plan = plan
-            self.scorer = None       # rebuilt with the plan at the next tick
+            if self.scorer is not None:     # a replan: same history, KL(℘̂‖℘*) against the new plan
+                from doc_planner.plan_field import PlanField
+                sc = self.scorer
+                sc.plan, sc.plan_field = plan, PlanField(plan.times / sc.T, plan.x / sc.L, plan.y / sc.L,
+                                                         plan.density * sc.L ** 2, version=plan.version)
 
     def _on_stats(self, msg) -> None:
         try:
@@ -219,12 +237,25 @@ class MonitorNode(Node):
         xy = np.array([[nan, nan] if s is None else [s.x, s.y] for s in states])
         velocity = np.array([[nan, nan] if s is None else s.map_velocity() for s in states])
         out = self.scorer.tick(t, xy, velocity)
+        if self._estimate_pub is not None:
+            self._publish_estimate(t, xy)
         out.update(agents_lost=float(len(self.lost)), states_malformed=float(self.counts['states_malformed']))
         final = t >= self.horizon - 1e-6
         if final:
             self._finish(out)
         self._score_pub.publish(encode_report(KeyValueReport('score', out, 'ok', 'final' if final else 'tick'),
                                               stamp=t))
+
+    def _publish_estimate(self, t: float, xy: np.ndarray) -> None:
+        """℘̂ of the robots heard at t (the scorer's, on the plan grid; SI) and the robot counts."""
+        sc, s = self.scorer, self.scenario
+        heard = np.isfinite(xy).all(axis=1)
+        if not heard.any():
+            return
+        p, _ = sc.density(xy[heard] / sc.L)
+        x_min, x_max, y_min, y_max = s.workspace
+        self._estimate_pub.publish(encode_density_estimate(DensityEstimate(
+            t, x_min, x_max, y_min, y_max, p / sc.L ** 2, int(heard.sum()), len(self.lost))))
 
     def _stale_check(self) -> None:
         """A robot that has not reported the tick being scored within sim.stale_timeout wall seconds

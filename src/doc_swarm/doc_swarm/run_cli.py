@@ -24,7 +24,7 @@ from doc_msgs_py.scenario import parse_scenario
 
 from doc_msgs_py.scenario_files import resolve_scenario_path
 
-from . import graph, procs
+from . import faults, graph, procs
 
 
 class RunFailed(RuntimeError):
@@ -131,6 +131,7 @@ class Launcher:
         self.lost_agents: list = []
         self.watcher = None
         self.recorder = None
+        self.faults = faults.Faults.from_args(args, scenario)       # ValueError: exit 2
 
     def start(self, name: str, command: list) -> procs.ManagedProcess:
         proc = procs.start_process(name, command, self.env, self.logs)
@@ -190,12 +191,14 @@ class Launcher:
         report = json.loads((self.out / 'report.json').read_text())
         report['launcher_wall_time_s'] = time.monotonic() - started
         report['agent_processes_lost'] = self.lost_agents
+        report['faults'] = self.faults.summary(self.out)
         (self.out / 'report.json').write_text(json.dumps(report, indent=2, sort_keys=True) + '\n')
         return report
 
     def node_graph(self, goal_density: Path | None) -> graph.RunGraph:
-        return graph.run_graph(self.scenario, self.scenario_file, self.out, self.robots, self.args.agents_per_process,
-                               self.args.start_timeout, goal_density)
+        nodes = graph.run_graph(self.scenario, self.scenario_file, self.out, self.robots, self.args.agents_per_process,
+                                self.args.start_timeout, goal_density)
+        return self.faults.apply(nodes, faults.run_planner_id(self.scenario_file, int(self.env['ROS_DOMAIN_ID'])))
 
     def start_node(self, node: graph.NodeSpec) -> procs.ManagedProcess:
         return self.start(node.name, node.command())
@@ -242,6 +245,7 @@ class Launcher:
             elif self.watcher.clock >= next_line[0] * horizon:
                 print(f'  t = {self.watcher.clock:.0f} / {horizon:.0f} s  {live()}', flush=True)
                 next_line[0] += 0.1
+            self.faults.on_tick(self, self.watcher.clock)
             return done()
         try:
             self.wait(tick, timeout, 'the end of the horizon')
@@ -358,6 +362,7 @@ def _add_options(p) -> None:
     p.add_argument('--start-timeout', type=float, default=300.0,
                    help='wall s to wait for all agents (the sim_clock and the monitor wait as long)')
     p.add_argument('--run-timeout', type=float, default=7200.0, help='wall s for the whole horizon')
+    faults.add_options(p)
 
 
 def add_parser(sub) -> None:
