@@ -82,6 +82,13 @@ def sim_clock(scenario_file, expected_agents: int, start_timeout: float | None =
     return NodeSpec('sim_clock', 'doc_agents', 'sim_clock', {**params, **extra})
 
 
+def swarm_sim(scenario_file, goal_density=None, show_radio: bool = False, **extra) -> NodeSpec:
+    """The swarm simulator of ``agents.dynamics: external``: moves every robot from its cmd_vel, publishes
+    its odometry and /doc/markers (README "External dynamics"); stands in for Gazebo or the robots."""
+    params = {'scenario': scenario_file, 'show_radio': show_radio, **({'goal_density': goal_density} if goal_density else {})}
+    return NodeSpec('swarm_sim', 'doc_agents', 'swarm_sim', {**params, **extra})
+
+
 def agents(scenario_file, robots: range, per_process: int, goal_density=None, **extra) -> list:
     """The agent processes for robot ids ``robots``: one `agent` node each (per_process 1), else
     `agent_host` processes of ``per_process`` robot nodes. Each robot is its own node /robot_<i>/agent."""
@@ -101,7 +108,8 @@ def agents(scenario_file, robots: range, per_process: int, goal_density=None, **
 @dataclass(frozen=True)
 class RunGraph:
     """Every node of one run, in start order: ``planner`` (None for unplanned policies), then
-    ``core`` (monitor, sim_clock) and ``agent_processes`` once the plan is latched."""
+    ``core`` (monitor, sim_clock, and swarm_sim in external dynamics) and ``agent_processes`` once the
+    plan is latched."""
     planner: NodeSpec | None
     core: tuple
     agent_processes: tuple
@@ -111,14 +119,18 @@ class RunGraph:
 
 
 def run_graph(scenario, scenario_file: Path, out: Path, robots: range, per_process: int,
-              start_timeout: float, goal_density=None) -> RunGraph:
-    """The graph `doc-swarm run` starts for ``scenario`` (a validated Scenario written to ``scenario_file``)."""
+              start_timeout: float, goal_density=None, simulate: bool = True, show_radio: bool = False) -> RunGraph:
+    """The graph `doc-swarm run` starts for ``scenario`` (a validated Scenario written to ``scenario_file``).
+    With ``agents.dynamics: external`` the core also holds the swarm_sim, unless ``simulate`` is False
+    (the robots, or another simulator, publish odometry and take cmd_vel)."""
     planned = policy_info(scenario.policy).planned
     method = scenario.planner.method
+    simulator = (swarm_sim(scenario_file, goal_density, show_radio),) \
+        if simulate and scenario.agents.dynamics == 'external' else ()
     return RunGraph(
         planner=planner(scenario_file, method, save_dir=out) if planned else None,
         core=(monitor(scenario_file, method if planned else 'none', out, scenario.agents.count, start_timeout),
-              sim_clock(scenario_file, scenario.agents.count, start_timeout)),
+              sim_clock(scenario_file, scenario.agents.count, start_timeout), *simulator),
         agent_processes=tuple(agents(scenario_file, robots, per_process, goal_density)))
 
 
@@ -138,7 +150,7 @@ def launch_graph(scenario_name: str, out: str, agents_per_process: str = 'auto')
     nodes = run_graph(scenario, resolve_scenario_path(scenario_name), out_dir, range(scenario.agents.count),
                       per_process, start_timeout=None, goal_density=goal_density)
     planned = nodes.planner is not None
-    monitor_node, clock_node = nodes.core
+    monitor_node, clock_node, *simulator = nodes.core
     clock_node = NodeSpec(clock_node.name, clock_node.package, clock_node.executable,
                           {**clock_node.parameters, 'wait_for_plan': planned}, clock_node.remappings)
-    return RunGraph(nodes.planner, (monitor_node, clock_node), nodes.agent_processes)
+    return RunGraph(nodes.planner, (monitor_node, clock_node, *simulator), nodes.agent_processes)

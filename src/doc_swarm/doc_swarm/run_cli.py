@@ -9,6 +9,7 @@ it stops every process group it started on success, failure and Ctrl-C.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 import os
 import math
@@ -24,7 +25,7 @@ from doc_msgs_py.scenario import parse_scenario
 
 from doc_msgs_py.scenario_files import resolve_scenario_path
 
-from . import faults, graph, procs
+from . import faults, graph, procs, run_modes
 
 
 class RunFailed(RuntimeError):
@@ -45,6 +46,7 @@ def resolved_scenario(args):
             raw.setdefault('planner', {})['method'] = args.method
         if args.seed is not None:
             raw['seed'] = args.seed
+        run_modes.apply(raw, args)          # --dynamics, --clock, --rate
     return raw, parse_scenario(raw, source=str(path))
 
 
@@ -197,7 +199,11 @@ class Launcher:
 
     def node_graph(self, goal_density: Path | None) -> graph.RunGraph:
         nodes = graph.run_graph(self.scenario, self.scenario_file, self.out, self.robots, self.args.agents_per_process,
-                                self.args.start_timeout, goal_density)
+                                self.args.start_timeout, goal_density, simulate=not self.args.no_swarm_sim,
+                                show_radio=self.args.show_radio)
+        extra = run_modes.agent_parameters(self.args)
+        nodes = dataclasses.replace(nodes, agent_processes=tuple(
+            dataclasses.replace(n, parameters={**n.parameters, **extra}) for n in nodes.agent_processes))
         return self.faults.apply(nodes, faults.run_planner_id(self.scenario_file, int(self.env['ROS_DOMAIN_ID'])))
 
     def start_node(self, node: graph.NodeSpec) -> procs.ManagedProcess:
@@ -362,6 +368,7 @@ def _add_options(p) -> None:
     p.add_argument('--start-timeout', type=float, default=300.0,
                    help='wall s to wait for all agents (the sim_clock and the monitor wait as long)')
     p.add_argument('--run-timeout', type=float, default=7200.0, help='wall s for the whole horizon')
+    run_modes.add_options(p)
     faults.add_options(p)
 
 
