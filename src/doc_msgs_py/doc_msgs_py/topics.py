@@ -10,10 +10,12 @@ import re
 from dataclasses import dataclass
 
 from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Twist
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
+from visualization_msgs.msg import MarkerArray
 
 # Latched: late joiners (agents started after the planner, `ros2 topic echo`) still get the value.
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
@@ -42,6 +44,15 @@ class TopicSpec:
 
     def resolve(self, **fields) -> str:
         return self.name.format(**fields)
+
+    @property
+    def relative_name(self) -> str:
+        """A robot topic's name inside the robot's namespace (``/robot_{robot_id}/odom`` → ``odom``),
+        what its node uses so that ``--ros-args -r`` or a namespace remaps it the ROS way."""
+        prefix = '/robot_{robot_id}/'
+        if not self.name.startswith(prefix):
+            raise ValueError(f'{self.name} is not a topic in a robot namespace')
+        return self.name[len(prefix):]
 
     def matches(self, topic: str) -> bool:
         """Does a concrete topic name belong to this (possibly templated) spec?"""
@@ -95,6 +106,19 @@ ESTIMATE = TopicSpec('/doc/estimate', Float64MultiArray, RELIABLE_STREAM, 'monit
                      "the monitor's ℘̂ of the robots heard at each scored tick on the plan grid, and how many "
                      'are alive/lost; dims (y, x), header t, counts, grid (see doc_msgs_py.codecs.'
                      'encode_density_estimate); 1/m², s, m')
+ODOM = TopicSpec('/robot_{robot_id}/odom', Odometry, RELIABLE_STREAM, 'swarm_sim or the robot',
+                 'agent (agents.dynamics external)',
+                 'measured pose (m, rad) in frame map (agent parameter odom_frame) and body-frame twist '
+                 '(m/s, rad/s); lockstep: stamped with the sim tick it is the state of; the agent uses the '
+                 'relative name `odom` (remappable)')
+CMD_VEL = TopicSpec('/robot_{robot_id}/cmd_vel', Twist, RELIABLE_STREAM, 'agent (agents.dynamics external)',
+                    'swarm_sim or the robot',
+                    'velocity command in the body frame: unicycle linear.x m/s + angular.z rad/s, single '
+                    'integrator linear.x/y m/s; held until the next; once per tick (lockstep) or control '
+                    'period; relative name `cmd_vel`')
+MARKERS = TopicSpec('/doc/markers', MarkerArray, RELIABLE_STREAM, 'swarm_sim', 'rviz, Foxglove',
+                    'robots as arrows (namespace robots, id = robot id) in frame map, radio ranges as '
+                    'circles (namespace radio) with parameter show_radio; every tick')
 
 def gossip_cell_topic(cx: int, cy: int) -> str:
     """Name of the neighbourhood topic of cell (cx, cy); topic names can't hold '-', so −3 is 'm3'."""
@@ -104,7 +128,7 @@ def gossip_cell_topic(cx: int, cy: int) -> str:
 
 
 ALL_TOPICS = (PLAN, PLAN_VELOCITY, PLAN_CURRENT, PLANNER_STATUS, CLOCK, AGENT_STATE, GOSSIP_CELL, AGENT_STATS, SCORE,
-              ESTIMATE)
+              ESTIMATE, ODOM, CMD_VEL, MARKERS)
 
 
 def topic_table_markdown() -> str:
