@@ -6,7 +6,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from doc_msgs_py.policies import POLICIES, STATIC_POLICIES
+from doc_msgs_py.policies import POLICIES, REGISTRY
 from doc_planner.geodesic import METRIC_ERROR
 from doc_planner.gmm import as_gmm
 from doc_agents.baselines import (baseline_plan, geodesic_goal_assignment, greedy_goal_assignment, grid_lattice,
@@ -144,7 +144,7 @@ def test_plans_are_reproducible_from_the_seed_alone():
         assert not np.array_equal(a.initial_poses, c.initial_poses)
         if a.goals is not None:
             np.testing.assert_array_equal(a.goals, b.goals)
-        assert a.moving == (policy not in STATIC_POLICIES)
+        assert a.moving == REGISTRY[policy].moves
     sgd = baseline_plan('sgd', 30, 7, BOUNDS, G0, goal=GOAL)
     hungarian = baseline_plan('assignment', 30, 7, BOUNDS, G0, goal=GOAL)
     # same goal samples, different assignment; Hungarian never costs more than greedy

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from doc_msgs_py.policies import GOAL_POLICIES, POLICIES, REGISTRY, STATIC_POLICIES, policy_info
+from doc_msgs_py.policies import GOAL_POLICIES, POLICIES, REGISTRY, policy_info
 
 SRC = Path(__file__).resolve().parents[2] / 'src'
 
@@ -13,9 +13,10 @@ SRC = Path(__file__).resolve().parents[2] / 'src'
 def test_registry_properties():
     assert POLICIES == ('doc', 'sgd', 'assignment', 'navfn', 'uniform', 'grid', 'random')
     assert GOAL_POLICIES == ('sgd', 'assignment', 'navfn')
-    assert STATIC_POLICIES == ('uniform', 'grid', 'random')
+    static = [n for n in POLICIES if REGISTRY[n].static_deployment]
+    assert static == ['uniform', 'grid', 'random']
     assert [n for n in POLICIES if REGISTRY[n].planned] == ['doc']
-    assert [n for n in POLICIES if not REGISTRY[n].moves] == list(STATIC_POLICIES)
+    assert [n for n in POLICIES if not REGISTRY[n].moves] == static
     # the goal assignments use every robot's start: sgd's greedy rule and both Hungarian ones
     assert [n for n in POLICIES if REGISTRY[n].global_information] == ['sgd', 'assignment', 'navfn']
     for name in POLICIES:

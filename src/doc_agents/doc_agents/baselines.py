@@ -21,7 +21,8 @@ agent i takes row i of the arrays returned here.
   deployment points (Hungarian assignment), like ``assignment``.
 
 Bounds are (x_min, x_max, y_min, y_max); units are the caller's. Policy names and properties:
-:mod:`doc_msgs_py.policies`.
+:mod:`doc_msgs_py.policies`, whose rows name the :class:`~doc_agents.behaviours.PolicyBehaviour`
+(goal builder + controller) defined at the end of this module (navfn's: :mod:`doc_agents.navfn`).
 """
 from __future__ import annotations
 
@@ -31,9 +32,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.distance import cdist
 
-from doc_msgs_py.policies import policy_info
 from doc_planner.gmm import GMM, as_gmm, sample_gmm
 from doc_planner.obstacles import obstacle_distance
+
+from .behaviours import PolicyBehaviour, SetupContext, behaviour
+from .control import goal_potential
 
 
 def seeded_rng(seed: int, purpose: str) -> np.random.Generator:
@@ -240,41 +243,70 @@ def baseline_plan(policy: str, n: int, seed: int, bounds, initial, goal=None, ob
                   clearance: float = 0.0, grid_components: int = 16, random_components: int = 16,
                   static_mode: str = 'placed', navigation_cells: tuple | None = None) -> BaselinePlan:
     """Initial poses and goals for ``policy`` (one of :data:`doc_msgs_py.policies.POLICIES`),
-    identical on every agent.
+    identical on every agent: the seeded initial poses, then the policy's own goal builder
+    (:func:`doc_agents.behaviours.behaviour`).
 
     ``goal``: goal description for the goal-sample policies (see :func:`sample_goal_states`).
     ``grid_components``: components the grid deployment keeps off the obstacles
     (:func:`grid_lattice`); ``random_components``: components of the random deployment.
     ``navigation_cells``: (nx, ny) of the ``navfn`` grid over W (:func:`doc_agents.navfn.navigation_grid`).
     """
-    info = policy_info(policy)
-    poses = initial_poses(n, initial, seed, bounds, obstacles, clearance)
-    if info.planned:
-        return BaselinePlan(policy, poses, None, True)
-    if info.goal_samples:
-        if goal is None:
-            raise ValueError(f'policy {policy!r} needs a goal distribution or goal points')
-        goals = sample_goal_states(goal, n, seeded_rng(seed, 'goals'), bounds, obstacles, clearance)
-        if policy == 'navfn':
-            if navigation_cells is None:
-                raise ValueError("policy 'navfn' needs navigation_cells (the grid of its distance fields)")
-            from .navfn import NavigationField
-            nav = NavigationField(bounds, navigation_cells, obstacles)
-            goals = goals[geodesic_goal_assignment(poses[:, :2], goals, nav)]
-            for i, g in enumerate(goals):
-                nav.register(i, g)
-            return BaselinePlan(policy, poses, goals, True, nav)
-        assign = greedy_goal_assignment if policy == 'sgd' else optimal_goal_assignment
-        return BaselinePlan(policy, poses, goals[assign(poses[:, :2], goals)], True)
-    rng = seeded_rng(seed, 'deployment')
-    if policy == 'uniform':
-        points = sample_uniform(n, rng, bounds, obstacles, clearance)
-    else:
-        mix = grid_mixture(bounds, grid_components, obstacles, clearance) if policy == 'grid' else \
-            random_mixture(bounds, int(random_components), rng, obstacles, clearance)
-        points = sample_gmm_in(mix, n, rng, bounds, obstacles, clearance)
-    if static_mode == 'placed':
-        return BaselinePlan(policy, np.column_stack([points, poses[:, 2]]), None, False)
-    if static_mode != 'drive':
-        raise ValueError(f"static_mode must be 'placed' or 'drive', got {static_mode!r}")
-    return BaselinePlan(policy, poses, points[optimal_goal_assignment(poses[:, :2], points)], True)
+    ctx = SetupContext(policy, n, seed, bounds, initial, goal, obstacles, clearance, grid_components,
+                       random_components, static_mode, navigation_cells)
+    return behaviour(policy).targets(ctx, initial_poses(n, initial, seed, bounds, obstacles, clearance))
+
+
+def sampled_goals(ctx: SetupContext) -> np.ndarray:
+    """(n, 2) goal states of a goal-sample policy, drawn from ``ctx.goal`` with the seed's 'goals' stream."""
+    if ctx.goal is None:
+        raise ValueError(f'policy {ctx.policy!r} needs a goal distribution or goal points')
+    return sample_goal_states(ctx.goal, ctx.n, seeded_rng(ctx.seed, 'goals'), ctx.bounds, ctx.obstacles,
+                              ctx.clearance)
+
+
+def straight_pull(points, goals, navigation, obstacles, w_a, w_b, eta, rho0):
+    """The controller of the straight-line baselines: :func:`doc_agents.control.goal_potential`."""
+    return goal_potential(points, goals, obstacles, w_a, w_b, eta, rho0)
+
+
+def _assigned_goals(assign):
+    """Goal builder: goal samples of g, robot i takes goal ``assign(starts, goals)[i]``."""
+    def targets(ctx: SetupContext, poses):
+        goals = sampled_goals(ctx)
+        return BaselinePlan(ctx.policy, poses, goals[assign(poses[:, :2], goals)], True)
+    return targets
+
+
+def _deployment(points_of):
+    """Goal builder of a static deployment: ``points_of(ctx, rng)`` (n, 2) sampled once; placed there
+    (``static_mode='placed'``) or driven there from ℘0 by a Hungarian assignment (``'drive'``)."""
+    def targets(ctx: SetupContext, poses):
+        points = points_of(ctx, seeded_rng(ctx.seed, 'deployment'))
+        if ctx.static_mode == 'placed':
+            return BaselinePlan(ctx.policy, np.column_stack([points, poses[:, 2]]), None, False)
+        if ctx.static_mode != 'drive':
+            raise ValueError(f"static_mode must be 'placed' or 'drive', got {ctx.static_mode!r}")
+        return BaselinePlan(ctx.policy, poses, points[optimal_goal_assignment(poses[:, :2], points)], True)
+    return targets
+
+
+def _uniform_points(ctx, rng):
+    return sample_uniform(ctx.n, rng, ctx.bounds, ctx.obstacles, ctx.clearance)
+
+
+def _grid_points(ctx, rng):
+    mix = grid_mixture(ctx.bounds, ctx.grid_components, ctx.obstacles, ctx.clearance)
+    return sample_gmm_in(mix, ctx.n, rng, ctx.bounds, ctx.obstacles, ctx.clearance)
+
+
+def _random_points(ctx, rng):
+    mix = random_mixture(ctx.bounds, int(ctx.random_components), rng, ctx.obstacles, ctx.clearance)
+    return sample_gmm_in(mix, ctx.n, rng, ctx.bounds, ctx.obstacles, ctx.clearance)
+
+
+# The behaviours the policy registry (doc_msgs_py.policies) names; navfn's is in doc_agents.navfn.
+SGD = PolicyBehaviour(_assigned_goals(greedy_goal_assignment), straight_pull)
+ASSIGNMENT = PolicyBehaviour(_assigned_goals(optimal_goal_assignment), straight_pull)
+UNIFORM = PolicyBehaviour(_deployment(_uniform_points), straight_pull)
+GRID = PolicyBehaviour(_deployment(_grid_points), straight_pull)
+RANDOM = PolicyBehaviour(_deployment(_random_points), straight_pull)

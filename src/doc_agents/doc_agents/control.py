@@ -81,6 +81,30 @@ def goal_attraction(points, goals):
     return dist, grad
 
 
+def goal_potential(points, goals, obstacles, w_a, w_b, eta, rho0):
+    """U = w_a‖s − q‖ + w_b·U_rep (8.3) and its gradient at ``points`` (N, 2) toward ``goals`` (N, 2)."""
+    dist, g_att = goal_attraction(points, goals)
+    u_rep, g_rep = repulsive_field(points, obstacles, eta, rho0)
+    return combined_potential(dist, u_rep, w_a, w_b), combined_potential(g_att, g_rep, w_a, w_b)
+
+
+def navigation_potential(points, goals, navigation, stack, obstacles, w_a, w_b, eta, rho0):
+    """U = w_a·D(q) + w_b·U_rep and its gradient at ``points`` (N, 2): the ``navfn`` baseline, (8.3)'s
+    potential with the geodesic distance D to the goal (:mod:`doc_agents.navfn`) for ‖s − q‖.
+
+    ``stack`` = ``navigation.stacked(ids)``, row i the field of agent i's goal ``goals[i]``. Where
+    D is not resolved — within ``navigation.near`` of the goal, or no reachable corner of the cell —
+    the straight pull (q − s)/‖q − s‖ of sgd is used, and its distance.
+    """
+    dist, g_att = goal_attraction(points, goals)
+    value, descent = navigation.sample(stack, points)
+    straight = (dist < navigation.near) | ~np.isfinite(value) | ~np.isfinite(descent).all(axis=1)
+    value = np.where(straight, dist, value)
+    g_att = np.where(straight[:, None], g_att, -np.nan_to_num(descent))
+    u_rep, g_rep = repulsive_field(points, obstacles, eta, rho0)
+    return combined_potential(value, u_rep, w_a, w_b), combined_potential(g_att, g_rep, w_a, w_b)
+
+
 def default_eta_doc(max_plan_density: float, rho0: float) -> float:
     """η for the DOC law: (℘*_max·ρ₀)², so U_rep(ρ₀/2) = ½℘*_max² (see module docstring)."""
     return (float(max_plan_density) * float(rho0)) ** 2

@@ -31,16 +31,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .control import (DEFAULT_W_A, DEFAULT_W_R, SGD_W_A, SGD_W_B, attractive_potential,
+from .behaviours import behaviour
+from .control import (DEFAULT_W_A, DEFAULT_W_R, SGD_W_A, SGD_W_B, attractive_potential,  # noqa: F401
                       attractive_potential_gradient, combined_potential, default_eta_doc,
-                      default_eta_functional, default_eta_goal, feedforward_velocity, goal_attraction,
-                      integrator_velocity, slide_along_obstacles,
+                      default_eta_functional, default_eta_goal, feedforward_velocity, goal_potential,
+                      integrator_velocity, navigation_potential, slide_along_obstacles,
                       mismatch_gradient, repulsive_field, speed_command, turn_rate)
 from .dynamics import clip_to_workspace, integrator_step, unicycle_step
 from .gossip import VARIANTS, GossipAgent, GossipConfig, InProcessRadio, gossip_round
 from doc_planner.kde import kde, predict_centres
 from doc_planner.obstacles import obstacle_distance
 from .kernel_set import ID, SPEED, STAMP, THETA, X, Y
+from doc_msgs_py.policies import policy_info
 
 MODELS = ('unicycle', 'single_integrator')
 ATTRACTIONS = ('pointwise', 'functional')
@@ -99,11 +101,17 @@ class AgentConfig:
             raise ValueError(f'model must be one of {MODELS}, got {self.model!r}')
         if self.attraction not in ATTRACTIONS:
             raise ValueError(f'attraction must be one of {ATTRACTIONS}, got {self.attraction!r}')
+        policy_info(self.policy)            # ValueError naming the registry's policies
         if self.gossip_variant not in VARIANTS:
             raise ValueError(f'gossip_variant must be one of {tuple(VARIANTS)}, got {self.gossip_variant!r}')
         for name in ('speed', 'max_turn_rate', 'comm_radius', 'bandwidth', 'control_dt'):
             if not getattr(self, name) > 0:
                 raise ValueError(f'{name} must be > 0, got {getattr(self, name)}')
+
+    @property
+    def planned(self) -> bool:
+        """The policy steers by the planner's ℘* (:data:`doc_msgs_py.policies.REGISTRY`), not toward goals."""
+        return policy_info(self.policy).planned
 
     @property
     def influence_distance(self) -> float:
@@ -129,30 +137,6 @@ def doc_potential(points, centres, mask, bandwidth, plan, t_eval, obstacles, w_a
     value = combined_potential(attractive_potential(p_hat, p_star), u_rep, w_a, w_r)
     grad = combined_potential(attractive_potential_gradient(p_hat, g_hat, p_star, g_star), g_rep, w_a, w_r)
     return value, grad
-
-
-def goal_potential(points, goals, obstacles, w_a, w_b, eta, rho0):
-    """U = w_a‖s − q‖ + w_b·U_rep (8.3) and its gradient at ``points`` (N, 2) toward ``goals`` (N, 2)."""
-    dist, g_att = goal_attraction(points, goals)
-    u_rep, g_rep = repulsive_field(points, obstacles, eta, rho0)
-    return combined_potential(dist, u_rep, w_a, w_b), combined_potential(g_att, g_rep, w_a, w_b)
-
-
-def navigation_potential(points, goals, navigation, stack, obstacles, w_a, w_b, eta, rho0):
-    """U = w_a·D(q) + w_b·U_rep and its gradient at ``points`` (N, 2): the ``navfn`` baseline, (8.3)'s
-    potential with the geodesic distance D to the goal (:mod:`doc_agents.navfn`) for ‖s − q‖.
-
-    ``stack`` = ``navigation.stacked(ids)``, row i the field of agent i's goal ``goals[i]``. Where
-    D is not resolved — within ``navigation.near`` of the goal, or no reachable corner of the cell —
-    the straight pull (q − s)/‖q − s‖ of sgd is used, and its distance.
-    """
-    dist, g_att = goal_attraction(points, goals)
-    value, descent = navigation.sample(stack, points)
-    straight = (dist < navigation.near) | ~np.isfinite(value) | ~np.isfinite(descent).all(axis=1)
-    value = np.where(straight, dist, value)
-    g_att = np.where(straight[:, None], g_att, -np.nan_to_num(descent))
-    u_rep, g_rep = repulsive_field(points, obstacles, eta, rho0)
-    return combined_potential(value, u_rep, w_a, w_b), combined_potential(g_att, g_rep, w_a, w_b)
 
 
 def functional_attraction_gradient(points, centres, mask, bandwidth, smoothed_plan, t_eval, obstacles,
@@ -197,7 +181,7 @@ def _direction(config: AgentConfig, state: SwarmState, t: float, plan, obstacles
     """−∇U per agent (N, 2) and distance to goal (None for ``doc``)."""
     xy = state.poses[:, :2]
     rho0 = config.influence_distance
-    if config.policy == 'doc':
+    if config.planned:
         k = state.kernels
         horizon = (t + config.lookahead - k[..., STAMP]) if config.dead_reckoning else config.lookahead
         centres = predict_centres(k[..., [X, Y]], k[..., THETA], k[..., SPEED], np.maximum(horizon, 0.0))
@@ -218,10 +202,8 @@ def _direction(config: AgentConfig, state: SwarmState, t: float, plan, obstacles
             grad = grad + support_pull_gradient(x_eval, support, t + config.lookahead, config.support_pull, scale)
         return -grad, None
     eta = default_eta_goal(rho0) if config.goal_eta is None else config.goal_eta
-    if config.policy == 'navfn' and navigation is not None:
-        _, grad = navigation_potential(xy, goals, *navigation, obstacles, config.goal_w_a, config.goal_w_b, eta, rho0)
-    else:
-        _, grad = goal_potential(xy, goals, obstacles, config.goal_w_a, config.goal_w_b, eta, rho0)
+    steer = behaviour(config.policy).steer          # the policy's controller (doc_agents.behaviours)
+    _, grad = steer(xy, goals, navigation, obstacles, config.goal_w_a, config.goal_w_b, eta, rho0)
     return -grad, np.linalg.norm(goals - xy, axis=1)
 
 
@@ -236,16 +218,16 @@ def advance(config: AgentConfig, state: SwarmState, t: float, dt: float, plan=No
     ``support`` = ``plan.support_distance()`` for ``support_pull`` (likewise). ``navigation`` =
     (NavigationField, its ``stacked`` fields of the N agents' goals) for ``navfn``.
     """
-    if config.policy == 'doc' and config.attraction == 'functional' and plan is not None \
+    if config.planned and config.attraction == 'functional' and plan is not None \
             and smoothed_plan is None:
         smoothed_plan = plan.smoothed(config.bandwidth)
-    if config.policy == 'doc' and config.support_pull > 0 and plan is not None and support is None:
+    if config.planned and config.support_pull > 0 and plan is not None and support is None:
         support = plan.support_distance()
     n_sub = max(1, int(np.ceil(dt / config.control_dt - 1e-9)))
     h = dt / n_sub
     n = state.poses.shape[0]
     go = np.ones(n, bool) if moving is None else np.asarray(moving, bool)
-    if config.policy == 'doc' and plan is None:
+    if config.planned and plan is None:
         go = np.zeros(n, bool)
     rows = np.arange(n)
     for k in range(n_sub):
@@ -256,7 +238,7 @@ def advance(config: AgentConfig, state: SwarmState, t: float, dt: float, plan=No
             continue
         direction, dist = _direction(config, state, tau, plan, obstacles, goals, smoothed_plan, support, navigation)
         speed = np.where(go, np.broadcast_to(speed_command(config.speed, dist, config.slow_radius), (n,)), 0.0)
-        if config.policy == 'doc' and config.feedforward:
+        if config.planned and config.feedforward:
             plan_control = plan.control(state.poses[:, :2], tau)
             if obstacles:
                 rho, away = obstacle_distance(state.poses[:, :2], obstacles)
@@ -304,14 +286,14 @@ class AgentCore:
 
     def __init__(self, robot_id: int, config: AgentConfig, initial_pose, plan=None, obstacles=(),
                  goal=None, moving: bool = True, rng=None, drift=None, t0: float = 0.0, navigation=None):
-        if config.policy != 'doc' and moving and goal is None:
+        if not config.planned and moving and goal is None:
             raise ValueError(f'a moving agent with policy {config.policy!r} needs a goal')
         self.robot_id = int(robot_id)
         self.config = config
         self.obstacles = tuple(obstacles)
         self.goal = None if goal is None else np.asarray(goal, dtype=float).reshape(2)
-        if config.policy == 'navfn' and moving and navigation is None:
-            raise ValueError("policy 'navfn' needs the navigation field of its goal")
+        if behaviour(config.policy).needs_navigation and moving and navigation is None:
+            raise ValueError(f'policy {config.policy!r} needs the navigation field of its goal')
         self.navigation = navigation
         self.moving = bool(moving)
         self.rng = np.random.default_rng() if rng is None else rng
@@ -322,7 +304,7 @@ class AgentCore:
         heading = np.array([np.cos(self._pose[2]), np.sin(self._pose[2])])
         self._velocity = config.speed * heading if moving else np.zeros(2)
         self.set_plan(plan)
-        if config.policy == 'doc' and plan is None:
+        if config.planned and plan is None:
             self._velocity = np.zeros(2)
         self._store_own(t0)
 
@@ -338,7 +320,7 @@ class AgentCore:
 
     @property
     def status(self) -> str:
-        if self.config.policy == 'doc' and self.plan is None:
+        if self.config.planned and self.plan is None:
             return 'waiting_for_plan'
         return 'moving' if self.moving else 'static'
 
@@ -353,7 +335,7 @@ class AgentCore:
         """Adopt ``plan`` unless it is older (lower ``version``) than the current one; True if adopted."""
         if plan is None or (self.plan is not None and plan.version < self.plan.version):
             return False
-        if self.config.policy == 'doc' and self.config.feedforward and plan.velocity is None:
+        if self.config.planned and self.config.feedforward and plan.velocity is None:
             raise ValueError('control.feedforward needs a plan with its velocity field')
         self.plan = plan
         self.smoothed_plan = plan.smoothed(self.config.bandwidth) if self.config.attraction == 'functional' \

@@ -4,7 +4,7 @@ A user who wants robots to reach goal samples of g around obstacles would not us
 pull ‖s − q‖ (8.3), which stalls wherever an obstacle lies on the straight line and U_rep balances
 it. ``navfn`` replaces it by D(q), the shortest-path distance to the goal through free space
 (:mod:`doc_planner.geodesic`), computed once per goal at set-up on a grid over W; the robot steers
-down U = w_a·D(q) + w_b·U_rep (:func:`doc_agents.core.navigation_potential`) with the same (7.5).
+down U = w_a·D(q) + w_b·U_rep (:func:`doc_agents.control.navigation_potential`) with the same (7.5).
 D has no local minimum in free space but the goal, so no robot is trapped behind a wall.
 
 The grid (:func:`navigation_grid`): the planning grid refined until cells are at most ρ₀/4 (U_rep's
@@ -22,6 +22,10 @@ import numpy as np
 
 from doc_planner.geodesic import grid_graph, point_distance_fields
 from doc_planner.obstacles import obstacle_distance
+
+from .baselines import BaselinePlan, geodesic_goal_assignment, sampled_goals
+from .behaviours import PolicyBehaviour
+from .control import goal_potential, navigation_potential
 
 MAX_CELLS_PER_AXIS = 256
 
@@ -145,3 +149,27 @@ def _upwind_axis(d: np.ndarray, h: float, axis: int) -> np.ndarray:
     fall_hi = np.where(np.isfinite(fall_hi), fall_hi, -np.inf)
     slope = np.where(fall_hi > fall_lo, -fall_hi, fall_lo) / h
     return np.where((np.maximum(fall_lo, fall_hi) > 0) & np.isfinite(d), slope, 0.0)
+
+
+def _targets(ctx, poses) -> BaselinePlan:
+    """navfn's goal builder: goal samples of g, Hungarian assignment on the geodesic start–goal
+    distances, each goal's field registered under its robot's row."""
+    if ctx.navigation_cells is None:
+        raise ValueError(f'policy {ctx.policy!r} needs navigation_cells (the grid of its distance fields)')
+    goals = sampled_goals(ctx)
+    nav = NavigationField(ctx.bounds, ctx.navigation_cells, ctx.obstacles)
+    goals = goals[geodesic_goal_assignment(poses[:, :2], goals, nav)]
+    for i, g in enumerate(goals):
+        nav.register(i, g)
+    return BaselinePlan(ctx.policy, poses, goals, True, nav)
+
+
+def _steer(points, goals, navigation, obstacles, w_a, w_b, eta, rho0):
+    """navfn's controller: descent of D (``navigation`` = (field, stacked fields of these robots));
+    the straight pull when no field was handed over."""
+    if navigation is None:
+        return goal_potential(points, goals, obstacles, w_a, w_b, eta, rho0)
+    return navigation_potential(points, goals, *navigation, obstacles, w_a, w_b, eta, rho0)
+
+
+NAVFN = PolicyBehaviour(_targets, _steer, needs_navigation=True)

@@ -14,7 +14,7 @@ from doc_msgs_py.policies import policy_info
 from doc_msgs_py.scenario import Scenario
 from doc_planner.currents import current_velocity
 from doc_planner.plan_field import PlanField
-from doc_planner.planning import scaled_gmm, scaled_obstacles
+from doc_msgs_py.units import scaled_gmm, scaled_obstacles
 
 from .baselines import BaselinePlan, baseline_plan, seeded_rng
 from .core import AgentConfig, AgentCore

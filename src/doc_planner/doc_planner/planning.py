@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from doc_msgs_py.scenario import CircleObstacle, GMMSpec, PolygonObstacle, Scenario
+from doc_msgs_py.scenario import GMMSpec, Scenario
+from doc_msgs_py.units import scaled_gmm, scaled_obstacles
 
 from .cost_registry import build_terms, check_method
 from .costs import KLTerm, kl_divergence
@@ -33,16 +34,6 @@ class ScaledScenario:
     goal_density: np.ndarray | None
     L: float
     T: float
-
-
-def scaled_obstacles(scenario: Scenario) -> tuple:
-    L = scenario.units.length
-    return tuple(CircleObstacle(o.center / L, o.radius / L) if isinstance(o, CircleObstacle)
-                 else PolygonObstacle(o.points / L) for o in scenario.obstacles)
-
-
-def scaled_gmm(spec: GMMSpec, L: float) -> GMMSpec:
-    return GMMSpec(spec.weights, spec.means / L, spec.covs / L ** 2)
 
 
 def density_on_grid(grid: Grid, spec: GMMSpec) -> np.ndarray:

@@ -190,7 +190,8 @@ def reach_distance(mapping: dict) -> float:
     from doc_msgs_py.scenario import parse_scenario
     from doc_planner.geodesic import geodesic_distance
     from doc_planner.gmm import gmm_density
-    from doc_planner.planning import scale_scenario, scaled_gmm
+    from doc_msgs_py.units import scaled_gmm
+    from doc_planner.planning import scale_scenario
     s = parse_scenario(mapping)
     sc = scale_scenario(s)
     grid = sc.grid

@@ -27,7 +27,8 @@ from doc_planner.currents import current_velocity
 from doc_planner.kde import kde_on_grid
 from doc_planner.obstacles import inside_obstacles
 from doc_planner.plan_field import PlanField
-from doc_planner.planning import build_problem, scale_scenario, scaled_obstacles
+from doc_msgs_py.units import scaled_obstacles
+from doc_planner.planning import build_problem, scale_scenario
 from doc_planner.cost_registry import scored_terms
 from doc_planner.problem import lagrangian_value
 
