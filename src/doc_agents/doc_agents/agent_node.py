@@ -25,6 +25,7 @@ kernel rows, are screened out before the merge (:meth:`AgentNode.screen`). Every
 from __future__ import annotations
 
 import dataclasses
+import time
 from collections import Counter
 
 import numpy as np
@@ -41,7 +42,9 @@ from doc_msgs_py.codecs import (AgentState, DecodeError, KernelMessage, KeyValue
 
 from .dynamics import wrap_angle
 from .external_agent import ExternalRunner, make_drive
+from .baselines import seeded_rng
 from .gossip import GossipMessage, neighbourhood_cell
+from .gossip_rx import GossipFaults, LossCounter, SendSequence, wire_bytes
 from .kernel_set import IMPLAUSIBLE, ROW_WIDTH, implausible_row_codes
 from .swarm_setup import SwarmSetup, swarm_setup
 
@@ -91,6 +94,12 @@ class AgentNode(Node):
         self.gossip_taken_before_step = 0       # gossip taken just before a step that the executor had not yet handed over
         self.malformed = {'gossip': 0, 'plan': 0, 'plan_velocity': 0}
         self.rejected: Counter = Counter()      # (topic, reason) → gossip messages / rows screened out
+        self.gossip_rx: Counter = Counter()     # lost (seq gaps at its readers), wire bytes (doc_agents.gossip_rx)
+        self._seq, self._loss = SendSequence(), LossCounter()
+        drop = self.declare_parameter('fault_gossip_drop', 0.0, d('fraction of received gossip messages dropped'))
+        delay = self.declare_parameter('fault_gossip_delay', 0.0, d('wall s a received gossip message is held'))
+        self.gossip_faults = GossipFaults(drop.value, delay.value,
+                                          seeded_rng(self.setup.scenario.seed, f'gossip_faults/{self.robot_id}'))
         s = self.setup.scenario
         self._workspace = tuple(v / self.setup.L for v in s.workspace)     # core units, as the rows
         self._ticks_ahead = ticks_ahead_allowed(s.sim.mode)
@@ -153,8 +162,9 @@ class AgentNode(Node):
             wire = KernelMessage(kind=m.kind, sender_id=m.sender_id, dest_id=m.dest_id,
                                  sender_xy=(m.sender_xy[0] * self.setup.L, m.sender_xy[1] * self.setup.L),
                                  stamp=m.stamp * self.setup.T, rows=self.setup.rows_to_wire(m.rows),
-                                 digest=m.digest)
+                                 digest=m.digest, seq=self._seq.take(self._cell))
             self._gossip_pub.publish(encode_kernel_message(wire))
+            self.gossip_rx['bytes_sent'] += wire_bytes(m.rows.shape[0])
 
     # ---------------------------------------------------------------- callbacks
     def _on_gossip(self, msg) -> None:
@@ -164,6 +174,12 @@ class AgentNode(Node):
             self.malformed['gossip'] += 1
             self.get_logger().warn(f'rejected gossip message: {exc}', throttle_duration_sec=5.0)
             return
+        for cell in self._loss.cells() - set(self._gossip_subs):      # no longer listened to
+            self._loss.forget_cell(cell)
+        self.gossip_rx['lost'] += self._loss.observe(neighbourhood_cell(wire.sender_xy, self._cell_size),
+                                                     wire.sender_id, wire.seq)
+        self.gossip_rx['wire_received'] += 1
+        self.gossip_rx['wire_bytes_received'] += wire_bytes(wire.rows.shape[0])
         self.deliver([self.gossip_from_wire(wire)])
 
     def gossip_from_wire(self, wire: KernelMessage) -> GossipMessage:
@@ -173,8 +189,9 @@ class AgentNode(Node):
                              wire.stamp / T, self.setup.rows_to_core(wire.rows), wire.digest)
 
     def deliver(self, messages: list) -> None:
-        """Received gossip (core units) → screened (:meth:`screen`) → the kernel set; replies go out at once."""
-        messages = self.screen(messages)
+        """Received gossip (core units) → injected faults (drop, delay; :class:`GossipFaults`, also
+        releasing held messages now due) → screened (:meth:`screen`) → the kernel set; replies go out at once."""
+        messages = self.screen(self.gossip_faults.admit(messages, time.monotonic()))
         if messages:
             self._send(self.core.receive(messages, self.t / self.setup.T))
 
@@ -251,6 +268,8 @@ class AgentNode(Node):
         """Merge every gossip message already delivered (see :func:`take_pending`) before a step."""
         for subscription in self._gossip_subs.values():
             self.gossip_taken_before_step += take_pending(subscription, self._on_gossip)
+        if self.gossip_faults.holding:
+            self.deliver([])            # held (delayed) messages now due
 
     def _on_clock(self, msg) -> None:
         t = self.clock.accept(msg)      # None: not the run's next tick (counted, warned)
@@ -295,6 +314,7 @@ class AgentNode(Node):
         values = {k: float(v) for k, v in self.core.counters.items()}
         values.update({f'malformed_{k}': float(v) for k, v in self.malformed.items()})
         values['taken_before_step'] = float(self.gossip_taken_before_step)
+        values.update({k: float(v) for k, v in (self.gossip_rx + self.gossip_faults.counters).items()})
         values['kernels_known'] = float(self.core.kernel_rows().shape[0])
         values['ticks'] = float(self.ticks)
         values.update({f'rejected.{topic}.{reason}': float(n) for (topic, reason), n in self.rejections().items()})

@@ -13,10 +13,11 @@ Wire formats (std_msgs/Float64MultiArray keeps ``data[:layout.data_offset]`` as 
   (same grid, times and plan_version as the density plan it belongs to); data the planner's control
   u*(x, t) in m/s (components x, y; currents excluded) on interval [t_k, t_{k+1}) at the cell centres.
 * kernel message (gossip) — dims ``kernel, field`` (sizes n, 6); header
-  ``[format=1, kind, sender_id, dest_id, sender_x, sender_y, stamp, digest_count, digest_hash]``;
+  ``[format=1, kind, sender_id, dest_id, sender_x, sender_y, stamp, digest_count, digest_hash, seq]``;
   rows ⟨id, stamp, x, y, θ, v⟩ (–, s, m, m, rad, m/s). kind 0 beacon, 1 push, 2 reply; dest_id −1 =
   broadcast; the digest (number of kernels the sender holds, 53-bit hash of their ids and stamps)
-  lets receivers tell whether the sender may know something they don't.
+  lets receivers tell whether the sender may know something they don't; seq counts the sender's
+  messages on that topic (0, 1, 2, …), so a receiver counts the messages it missed (queue overflow).
 * agent state — nav_msgs/Odometry in frame ``map``: pose (m, yaw quaternion), twist in the body frame
   (linear.x = speed m/s, angular.z = turn rate rad/s), header.stamp = the sim tick it completes.
 * key/value reports (scores, planner status) — diagnostic_msgs/DiagnosticArray with one status whose
@@ -24,6 +25,7 @@ Wire formats (std_msgs/Float64MultiArray keeps ``data[:layout.data_offset]`` as 
 """
 from __future__ import annotations
 
+import array
 import math
 from dataclasses import dataclass
 
@@ -38,7 +40,7 @@ FORMAT_VERSION = 1.0
 PLAN_HEADER = ('format', 'plan_version', 'planner_id', 'x_min', 'x_max', 'y_min', 'y_max')
 MAX_PLANNER_ID = 2 ** 53
 KERNEL_HEADER = ('format', 'kind', 'sender_id', 'dest_id', 'sender_x', 'sender_y', 'stamp', 'digest_count',
-                 'digest_hash')
+                 'digest_hash', 'seq')
 MAX_DIGEST_HASH = 2 ** 53
 KERNEL_FIELDS = ('id', 'stamp', 'x', 'y', 'theta', 'v')
 KIND_BEACON, KIND_PUSH, KIND_REPLY = 0, 1, 2
@@ -306,17 +308,20 @@ class KernelMessage:
     stamp: float
     rows: np.ndarray          # (n, 6): id, stamp, x, y, θ, v
     digest: tuple = (0, 0)    # (count, hash) of the sender's kernel set
+    seq: int = 0              # the sender's message number on this topic (gaps: messages lost)
 
 
 def encode_kernel_message(message: KernelMessage) -> Float64MultiArray:
     rows = np.asarray(message.rows, dtype=float).reshape(-1, len(KERNEL_FIELDS))
     header = [FORMAT_VERSION, float(message.kind), float(message.sender_id), float(message.dest_id),
               float(message.sender_xy[0]), float(message.sender_xy[1]), float(message.stamp),
-              float(message.digest[0]), float(message.digest[1])]
+              float(message.digest[0]), float(message.digest[1]), float(message.seq)]
     msg = Float64MultiArray()
     msg.layout.dim = _dims(('kernel', 'field'), rows.shape)
     msg.layout.data_offset = len(header)
-    msg.data = np.concatenate([header, rows.ravel()]).tolist()
+    # array('d') from the bytes: rclpy keeps it as is, 25× faster than a list for 1000 rows (encode
+    # + serialise 3.6 → 0.2 ms; README "Benchmarks")
+    msg.data = array.array('d', np.concatenate([header, rows.ravel()]).astype(float).tobytes())
     return msg
 
 
@@ -345,13 +350,15 @@ def decode_kernel_message(msg: Float64MultiArray) -> KernelMessage:
     digest = header[7:9]
     if not _is_integral(digest) or digest.min() < 0 or digest[1] >= MAX_DIGEST_HASH:
         raise FieldError(f'kernel message: bad digest {digest.tolist()!r}')
+    if not _is_integral(header[9:10]) or not 0 <= header[9] < MAX_DIGEST_HASH:
+        raise FieldError(f'kernel message: bad seq {header[9]!r}')
     if rows.size and (not _is_integral(rows[:, 0]) or rows[:, 0].min() < 0):
         raise FieldError('kernel message: kernel ids must be non-negative integers')
     if rows.size and rows[:, 5].min() < 0:
         raise FieldError('kernel message: kernel speed v must be non-negative')
     return KernelMessage(kind=int(kind), sender_id=int(sender), dest_id=int(dest),
                          sender_xy=(float(header[4]), float(header[5])), stamp=float(header[6]),
-                         rows=rows.copy(), digest=(int(digest[0]), int(digest[1])))
+                         rows=rows.copy(), digest=(int(digest[0]), int(digest[1])), seq=int(header[9]))
 
 
 # ---------------------------------------------------------------- agent state
