@@ -1,4 +1,4 @@
-"""Indirect DOC (doc_planner.indirect) and the optimality check (doc_planner.optimality)."""
+"""Indirect DOC (doc_planner.indirect) and the optimality check (tests/unit/optimality_check.py)."""
 from types import SimpleNamespace
 
 import numpy as np
@@ -8,7 +8,7 @@ from scipy.stats import multivariate_normal
 from doc_planner.costs import kl_divergence, navigation_terms
 from doc_planner.grid import Grid
 from doc_planner.indirect import IndirectObjective, hat_basis, saturate, saturate_vjp, solve_indirect
-from doc_planner.optimality import check_optimality, projected_gradient
+from tests.unit.optimality_check import check_optimality, projected_gradient
 from doc_planner.problem import DOCProblem, total_cost
 
 

@@ -287,12 +287,3 @@ class KernelSet:
             self._rows = self._rows[~stale]
             self._version += 1
         return n
-
-    def forget(self, agent_ids) -> int:
-        """Drop the given foreign ids (e.g. agents known to be gone); returns how many."""
-        drop = np.isin(self._rows[:, ID], np.asarray(agent_ids, dtype=float)) & (self._rows[:, ID] != self.own_id)
-        n = int(drop.sum())
-        if n:
-            self._rows = self._rows[~drop]
-            self._version += 1
-        return n

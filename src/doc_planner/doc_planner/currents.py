@@ -30,9 +30,3 @@ def current_velocity(points, components) -> np.ndarray:
         else:
             raise ValueError(f'unknown current component type {c.type!r}')
     return flow
-
-
-def current_field_on_grid(grid, components) -> np.ndarray:
-    """ν at every cell centre as (2, ny, nx), the planner's layout."""
-    flow = current_velocity(grid.centres(), components)
-    return flow.T.reshape(2, grid.ny, grid.nx)

@@ -83,12 +83,6 @@ class PlanField:
         set_(self, '_steps', (_uniform_step(self.x), _uniform_step(self.y)))
         set_(self, '_derived', {})
 
-    @classmethod
-    def from_npz(cls, path, version: int = 0) -> 'PlanField':
-        """Load ``plan.npz`` (arrays ``t``, ``x``, ``y``, ``density``; README "Other commands", `plan`)."""
-        with np.load(path) as data:
-            return cls(data['t'], data['x'], data['y'], data['density'], version=version)
-
     def smoothed(self, bandwidth: float) -> 'PlanField':
         """℘* ∗ K_H per frame (H = bandwidth²·I, zero outside the grid), same times and version.
 

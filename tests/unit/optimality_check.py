@@ -1,5 +1,7 @@
 """Numerical optimality check in the spirit of Fig. 7.4: perturbing the optimum never lowers J.
 
+A test helper (tests/unit/test_indirect.py checks the indirect solutions with it); no package code uses it.
+
 The seed (4.23 and 7.2.1) calls a solution optimal "if any perturbations only increase the value
 of J". :func:`check_optimality` samples random unit directions d in the optimiser's variable
 space and evaluates J(x* ± step·d) (clipped into the bounds, if any). It is method-agnostic: it
