@@ -1,0 +1,76 @@
+"""External dynamics over DDS: agents that read odometry and publish cmd_vel, moved by the swarm_sim
+node, against the embedded agents on the same seed (README "External dynamics"); and a wall-time run."""
+import json
+import os
+import signal
+import subprocess
+import time
+
+import pytest
+
+from doc_swarm import graph
+from tests.conftest import DOMAIN_ID, processes_referring_to, write_scenario
+
+pytestmark = [pytest.mark.ros, pytest.mark.scenario]
+
+# The quickstart shortened to 3 h (60 ticks) with 12 robots; the same file for both modes.
+SHORT = {'agents.count': 12, 'time.horizon': 3.0, 'time.plan_dt': 0.5, 'planner.max_iter': 60}
+
+
+def _run(scenario, out, *extra, timeout=300):
+    return subprocess.Popen(graph.cli_command('run', scenario, '--out', out, '--domain-id', DOMAIN_ID, *extra),
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+
+
+def _finish(proc, timeout=300) -> str:
+    try:
+        return proc.communicate(timeout=timeout)[0]
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+
+
+def _echo(topic: str) -> dict:
+    result = subprocess.run(graph.cli_command('topics', 'echo', topic, '--once', '--timeout', '30'),
+                            capture_output=True, text=True, timeout=90)
+    assert result.returncode == 0, result.stdout[-1000:] + result.stderr[-1000:]
+    return json.loads(result.stdout.strip().splitlines()[-1])
+
+
+def test_external_dynamics_match_embedded_on_the_same_seed(tmp_path):
+    scenario = write_scenario(tmp_path, **SHORT)
+    embedded = _run(scenario, tmp_path / 'embedded')
+    out = _finish(embedded)
+    assert embedded.returncode == 0, out[-3000:]
+    ext_out = tmp_path / 'external'
+    external = _run(scenario, ext_out, '--dynamics', 'external')
+    try:
+        deadline = time.monotonic() + 240
+        while not (ext_out / 'logs' / 'swarm_sim.log').exists() and time.monotonic() < deadline:
+            time.sleep(0.5)
+        cmd, odom = _echo('/robot_0/cmd_vel'), _echo('/robot_0/odom')
+    finally:
+        out = _finish(external)
+    assert external.returncode == 0, out[-3000:]
+    assert 'linear' in cmd['message'] and 'map' in odom['message']
+    a = json.loads((tmp_path / 'embedded' / 'report.json').read_text())
+    b = json.loads((ext_out / 'report.json').read_text())
+    assert b['kl_goal_initial'] == pytest.approx(a['kl_goal_initial'], rel=1e-9)   # the same seeded poses
+    ratio_a, ratio_b = (r['kl_goal_final'] / r['kl_goal_initial'] for r in (a, b))
+    assert ratio_a < 0.8 and abs(ratio_b - ratio_a) <= 0.05, (ratio_a, ratio_b)
+    assert a['obstacle_violations'] == 0 and b['obstacle_violations'] == 0
+    assert b['agents_lost'] == 0
+    assert b['messages']['rejected'].get('odom', {}).get('stale', 0) == 0
+    assert processes_referring_to(ext_out) == []
+
+
+def test_wall_time_run_at_a_high_rate_completes(tmp_path):
+    scenario = write_scenario(tmp_path, **SHORT)
+    out_dir = tmp_path / 'wall'
+    proc = _run(scenario, out_dir, '--dynamics', 'external', '--clock', 'wall', '--rate', '400')
+    out = _finish(proc)
+    assert proc.returncode == 0, out[-3000:]
+    report = json.loads((out_dir / 'report.json').read_text())
+    assert report['sim_time_s'] == pytest.approx(3 * 3600)
+    assert report['kl_goal_final'] / report['kl_goal_initial'] < 0.8, report
+    assert report['obstacle_violations'] == 0
