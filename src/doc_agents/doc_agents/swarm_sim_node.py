@@ -3,7 +3,6 @@
 Parameters
 ----------
 scenario : str          scenario file or shipped name (robots, model, limits, currents, noise, seed)
-goal_density : str      as for the agents (only read for the seeded initial poses of a coverage baseline)
 show_radio : bool       also draw every robot's radio range in /doc/markers
 odom_frame : str        frame_id of the odometry and markers (default map)
 
@@ -38,12 +37,12 @@ class SwarmSimNode(Node):
         super().__init__('swarm_sim')
         d = lambda text: ParameterDescriptor(description=text)  # noqa: E731
         self.declare_parameter('scenario', '', d('scenario file or shipped name'))
-        self.declare_parameter('goal_density', '', d('goal density file of a coverage baseline (initial poses)'))
         self.declare_parameter('show_radio', False, d('draw radio ranges in /doc/markers'))
         self.declare_parameter('odom_frame', 'map', d('frame_id of odometry and markers'))
+        from doc_msgs_py.scenario_files import load_named_scenario
+
         from .agent_node import shared_setup
         scenario = self.get_parameter('scenario').value
-        from doc_msgs_py.scenario_files import load_named_scenario
         s = load_named_scenario(scenario)
         # Goal-sample baselines draw their initial poses as doc does (their goals need not be computed here).
         policy = 'doc' if policy_info(s.policy).goal_samples else s.policy

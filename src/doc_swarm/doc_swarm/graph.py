@@ -82,11 +82,10 @@ def sim_clock(scenario_file, expected_agents: int, start_timeout: float | None =
     return NodeSpec('sim_clock', 'doc_agents', 'sim_clock', {**params, **extra})
 
 
-def swarm_sim(scenario_file, goal_density=None, show_radio: bool = False, **extra) -> NodeSpec:
+def swarm_sim(scenario_file, show_radio: bool = False, **extra) -> NodeSpec:
     """The swarm simulator of ``agents.dynamics: external``: moves every robot from its cmd_vel, publishes
     its odometry and /doc/markers (README "External dynamics"); stands in for Gazebo or the robots."""
-    params = {'scenario': scenario_file, 'show_radio': show_radio, **({'goal_density': goal_density} if goal_density else {})}
-    return NodeSpec('swarm_sim', 'doc_agents', 'swarm_sim', {**params, **extra})
+    return NodeSpec('swarm_sim', 'doc_agents', 'swarm_sim', {'scenario': scenario_file, 'show_radio': show_radio, **extra})
 
 
 def agents(scenario_file, robots: range, per_process: int, goal_density=None, **extra) -> list:
@@ -125,7 +124,7 @@ def run_graph(scenario, scenario_file: Path, out: Path, robots: range, per_proce
     (the robots, or another simulator, publish odometry and take cmd_vel)."""
     planned = policy_info(scenario.policy).planned
     method = scenario.planner.method
-    simulator = (swarm_sim(scenario_file, goal_density, show_radio),) \
+    simulator = (swarm_sim(scenario_file, show_radio),) \
         if simulate and scenario.agents.dynamics == 'external' else ()
     return RunGraph(
         planner=planner(scenario_file, method, save_dir=out) if planned else None,
