@@ -58,23 +58,25 @@ def profile(name: str, n: int, ticks: int, top: int, plan_iterations: int, cutof
             c.config = dataclasses.replace(c.config, kde_cutoff=cutoff)
     tick = s.time.tick / setup.T
     t = 0.0
-    prof = cProfile.Profile()
-    started = time.perf_counter()
+    # CPU time of this process, not wall: the 2-core machine is shared, and CPU time is what packing
+    # robots into hosts divides among the cores.
+    prof = cProfile.Profile(time.process_time)
+    started = time.process_time()
     prof.enable()
     for _ in range(ticks):
         sim.step(t, tick)
         t += tick
         sim.gossip_round(t)
     prof.disable()
-    wall = time.perf_counter() - started
+    wall = time.process_time() - started
     stats = pstats.Stats(prof)
     cum = {f[2]: v[3] for f, v in stats.stats.items() if f[2] in ('step_cores', 'gossip_round')}
     total = stats.total_tt
     rows = sorted(stats.stats.items(), key=lambda kv: kv[1][2], reverse=True)[:top]   # by own time
-    print(f'\n## {name} N = {n}, kde_cutoff {sim.cores[0].config.kde_cutoff:g}: {ticks} ticks, {wall:.2f} s wall, {wall / ticks / n * 1e3:.2f} ms per robot-tick '
+    print(f'\n## {name} N = {n}, kde_cutoff {sim.cores[0].config.kde_cutoff:g}: {ticks} ticks, {wall:.2f} s CPU, {wall / ticks / n * 1e3:.2f} ms CPU per robot-tick '
           f'(stepping {cum.get("step_cores", 0) / wall:.0%}, gossip {cum.get("gossip_round", 0) / wall:.0%}; '
           f'kernels known: {np.mean([len(c.gossip.kernels) for c in sim.cores]):.0f})')
-    print('| function | own s | own % | cumulative s | calls |')
+    print('| function | own CPU s | own % | cumulative s | calls |')
     print('|---|---|---|---|---|')
     for (file, line, func), (cc, nc, tt, ct, _) in rows:
         where = f'{file.split("/")[-1]}:{line} {func}' if line else func

@@ -43,6 +43,8 @@ from doc_planner.kde import kde, predict_centres
 from doc_planner.obstacles import obstacle_distance
 from .kernel_set import ID, SPEED, STAMP, THETA, X, Y
 from doc_msgs_py.policies import policy_info
+from .truncation import near_kernel_state
+from doc_planner.kde import TRUNCATION_BANDWIDTHS
 
 MODELS = ('unicycle', 'single_integrator')
 ATTRACTIONS = ('pointwise', 'functional')
@@ -64,7 +66,8 @@ class AgentConfig:
     agents outside it (beyond the paper, 0 = off; :func:`support_pull_gradient`). dead_reckoning:
     predict kernels from their stamp (True) or only over δt. feedforward: steer along the plan's
     control field plus feedback (beyond the paper; needs a plan with ``velocity``), feedback_gain the
-    feedback's share of the speed. bounds: workspace
+    feedback's share of the speed. kde_cutoff: kernels farther than this many bandwidths are left
+    out of the control's ℘̂ (inf: all; :mod:`doc_agents.truncation`). bounds: workspace
     (x_min, x_max, y_min, y_max) to clip positions into, or None. gossip_variant: see
     :data:`doc_agents.gossip.VARIANTS`.
     """
@@ -95,6 +98,7 @@ class AgentConfig:
     feedback_gain: float = 0.5
     bounds: tuple | None = None
     gossip_variant: str = 'push_pull'
+    kde_cutoff: float = TRUNCATION_BANDWIDTHS
 
     def __post_init__(self):
         if self.model not in MODELS:
@@ -123,14 +127,15 @@ class AgentConfig:
                             **VARIANTS[self.gossip_variant])
 
 
-def doc_potential(points, centres, mask, bandwidth, plan, t_eval, obstacles, w_a, w_r, eta, rho0):
+def doc_potential(points, centres, mask, bandwidth, plan, t_eval, obstacles, w_a, w_r, eta, rho0, count=None):
     """U (5.5) with U_att (5.1) and its gradient at ``points`` (N, 2) for N agents.
 
     ``centres`` (N, K, 2) each agent's kernel centres already predicted to ``t_eval`` = t + δt,
-    ``mask`` (N, K) valid entries. Returns U (N,) and ∇U (N, 2).
+    ``mask`` (N, K) valid entries, ``count`` (N,) each N_i if ``centres`` is truncated.
+    Returns U (N,) and ∇U (N, 2).
     """
     pts = np.asarray(points, dtype=float)
-    p_hat, g_hat = kde(pts[:, None, :], centres, bandwidth, mask)
+    p_hat, g_hat = kde(pts[:, None, :], centres, bandwidth, mask, count=count)
     p_hat, g_hat = p_hat[:, 0], g_hat[:, 0]
     p_star, g_star = plan.value_and_gradient(pts, t_eval)
     u_rep, g_rep = repulsive_field(pts, obstacles, eta, rho0)
@@ -140,14 +145,14 @@ def doc_potential(points, centres, mask, bandwidth, plan, t_eval, obstacles, w_a
 
 
 def functional_attraction_gradient(points, centres, mask, bandwidth, smoothed_plan, t_eval, obstacles,
-                                   w_a, w_r, eta, rho0):
+                                   w_a, w_r, eta, rho0, count=None):
     """w_a·∇[(℘̂ − ℘*) ∗ K_H] + w_r·∇U_rep at ``points`` (N, 2) (the ``functional`` attraction).
 
     ``smoothed_plan`` is ``plan.smoothed(bandwidth)``; the agents' kernels are evaluated with
     bandwidth √2·h (K_H ∗ K_H). Shapes as in :func:`doc_potential`; returns (N, 2).
     """
     pts = np.asarray(points, dtype=float)
-    _, g_hat = kde(pts[:, None, :], centres, np.sqrt(2.0) * bandwidth, mask)
+    _, g_hat = kde(pts[:, None, :], centres, np.sqrt(2.0) * bandwidth, mask, count=count)
     _, g_star = smoothed_plan.value_and_gradient(pts, t_eval)
     _, g_rep = repulsive_field(pts, obstacles, eta, rho0)
     return combined_potential(mismatch_gradient(g_hat[:, 0], g_star), g_rep, w_a, w_r)
@@ -174,6 +179,7 @@ class SwarmState:
     kernels: np.ndarray
     mask: np.ndarray
     own: np.ndarray
+    count: np.ndarray | None = None      # N_i per agent when ``kernels`` holds only the near ones
 
 
 def _direction(config: AgentConfig, state: SwarmState, t: float, plan, obstacles, goals, smoothed_plan,
@@ -192,11 +198,11 @@ def _direction(config: AgentConfig, state: SwarmState, t: float, plan, obstacles
         rest = (t + config.lookahead, obstacles, config.w_a, config.w_r)
         if config.attraction == 'functional':
             eta = default_eta_functional(plan.max_density, rho0) if config.eta is None else config.eta
-            grad = functional_attraction_gradient(*args, smoothed_plan, *rest, eta, rho0)
+            grad = functional_attraction_gradient(*args, smoothed_plan, *rest, eta, rho0, state.count)
             scale = plan.max_density / config.bandwidth          # |∇(℘* ∗ K_H)| near the support
         else:
             eta = default_eta_doc(plan.max_density, rho0) if config.eta is None else config.eta
-            _, grad = doc_potential(*args, plan, *rest, eta, rho0)
+            _, grad = doc_potential(*args, plan, *rest, eta, rho0, state.count)
             scale = plan.max_density ** 2 / config.bandwidth     # |℘*·∇℘*| near the support
         if config.support_pull > 0 and support is not None:
             grad = grad + support_pull_gradient(x_eval, support, t + config.lookahead, config.support_pull, scale)
@@ -230,6 +236,9 @@ def advance(config: AgentConfig, state: SwarmState, t: float, dt: float, plan=No
     if config.planned and plan is None:
         go = np.zeros(n, bool)
     rows = np.arange(n)
+    full = (state.kernels, state.mask, state.own)
+    if config.planned and go.any():      # O(kernels near each robot) per substep
+        state.kernels, state.mask, state.own, state.count = near_kernel_state(config, *full, t, dt)
     for k in range(n_sub):
         tau = t + k * h
         _write_own(state, rows, tau)
@@ -259,6 +268,7 @@ def advance(config: AgentConfig, state: SwarmState, t: float, dt: float, plan=No
         if config.bounds is not None:
             state.poses[:, :2] = clip_to_workspace(state.poses[:, :2], config.bounds)
         state.velocity = body + (np.asarray(drift(state.poses[:, :2]), float) if drift is not None else 0.0)
+    state.kernels, state.mask, state.own, state.count = (*full, None)
     _write_own(state, rows, t + dt)
     return state
 
