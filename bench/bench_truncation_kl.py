@@ -1,7 +1,7 @@
 """Effect of the kernel truncation (kde_cutoff) on the results: in-process runs of a scenario with
 every kernel in every sum vs the default cutoff, same seed and plan (KL(℘̂‖g) final, J).
 
-    tools/with-env python bench/bench_truncation_kl.py quickstart --cutoff inf 4.5
+    tools/with-env python bench/bench_truncation_kl.py quickstart --cutoff inf 6
 """
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ import dataclasses
 import time
 
 from doc_msgs_py.scenario_files import load_named_scenario
+from doc_planner.kde import TRUNCATION_BANDWIDTHS
 from doc_swarm import inprocess
 
 
@@ -38,7 +39,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('scenario')
     ap.add_argument('--agents', type=int, default=None)
-    ap.add_argument('--cutoff', type=float, nargs='+', default=[float('inf'), 4.5])
+    ap.add_argument('--cutoff', type=float, nargs='+', default=[float('inf'), TRUNCATION_BANDWIDTHS])
     a = ap.parse_args(argv)
     run(a.scenario, a.agents, a.cutoff)
 

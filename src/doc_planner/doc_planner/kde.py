@@ -12,9 +12,10 @@ import numpy as np
 
 _GRID_CHUNK = 4096          # grid points per evaluation block (bounds memory to chunk × n × 16 bytes)
 # Kernels farther than this many bandwidths from an evaluation point are left out of the sum (the
-# agents' control): each contributes less than e^{-4.5²/2} = 4.0e-5 of a kernel's peak 1/(2πc) to ℘̂
-# (see :func:`truncation_error_bound`). Measured effect on the control: README "Benchmarks".
-TRUNCATION_BANDWIDTHS = 4.5
+# agents' control): each contributes less than e^{-6²/2} = 1.5e-8 of a kernel's peak 1/(2πc) to ℘̂
+# (see :func:`truncation_error_bound`). Measured (README "Benchmarks"): at 6 bandwidths ℘̂ and ∇℘̂
+# change by ~1e-15 relative and the KL/J of a run not at all; 4.5 is barely cheaper.
+TRUNCATION_BANDWIDTHS = 6.0
 
 
 def truncation_error_bound(bandwidth: float, n_bandwidths: float) -> tuple:
