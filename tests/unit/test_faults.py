@@ -13,13 +13,14 @@ from doc_swarm import faults, graph
 
 def brute_force(groups, target):
     """The preferred subset by enumeration: closest sum, then fewest processes, then highest indices."""
-    subsets = (c for r in range(len(groups) + 1) for c in itertools.combinations(range(len(groups)), r))
+    subsets = (c for r in range(1 if target >= 1 else 0, len(groups) + 1)
+               for c in itertools.combinations(range(len(groups)), r))
     return list(min(subsets, key=lambda c: (abs(sum(groups[i] for i in c) - target), len(c),
                                             sorted(-i for i in c))))
 
 
 @pytest.mark.parametrize('groups,target', [([2, 2, 2, 2, 2], 2), ([5, 5], 2), ([6, 6], 2), ([1] * 10, 2),
-                                           ([4, 4, 2], 6), ([3, 3, 3, 1], 4), ([7, 5], 12), ([2, 3], 0)])
+                                           ([4, 4, 2], 6), ([3, 3, 3, 1], 4), ([7, 5], 12), ([2, 3], 0), ([5, 5], 1)])
 def test_process_choice_matches_enumeration(groups, target):
     assert faults.choose_processes(groups, target) == brute_force(groups, target)
 
@@ -36,6 +37,9 @@ def test_kill_targets_whole_processes_of_the_graph():
     specs = graph.agents('s.yaml', range(10), 2)
     chosen = faults.choose_processes([len(faults.robots_of(s)) for s in specs], round(0.2 * 10))
     assert [faults.robots_of(specs[i]) for i in chosen] == [[8, 9]]
+    # auto packing on 2 cores: two hosts of 5; 20 % (2 robots) still kills one of them, never none
+    halves = graph.agents('s.yaml', range(10), 5)
+    assert faults.choose_processes([5, 5], 2) == [1] and faults.robots_of(halves[1]) == [5, 6, 7, 8, 9]
     singles = graph.agents('s.yaml', range(5), 1)
     assert [faults.robots_of(s) for s in singles] == [[0], [1], [2], [3], [4]]
 

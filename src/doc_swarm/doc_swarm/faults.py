@@ -3,7 +3,8 @@
 * ``--kill-agents FRACTION@T``: at sim time T (s) SIGKILL agent *processes* whose robots add up to
   FRACTION of the swarm. Robots packed K per `agent_host` die together (a process is what crashes);
   the processes are chosen so that the number of robots killed is as close as possible to
-  round(FRACTION·N) — fewest processes, then the highest robot ids, on ties — and the launcher says
+  max(1, round(FRACTION·N)), never none — fewest processes, then the highest robot ids, on ties — and
+  the launcher says
   when packing makes the fraction inexact (use ``--agents-per-process`` to make it exact). The
   monitor then reports them in ``agents_lost``.
 * ``--restart-planner T``: at sim time T SIGKILL the planner and start it again. The new planner
@@ -59,7 +60,8 @@ def parse_kill(text: str) -> tuple:
 
 def choose_processes(groups: list, target: int) -> list:
     """Indices of ``groups`` (robot counts per process, in robot-id order) whose counts sum as close
-    as possible to ``target``; ties: fewest processes, then the later processes (highest ids).
+    as possible to ``target`` (at least one process when target ≥ 1); ties: fewest processes, then
+    the later processes (highest ids).
     Exact subset sum by dynamic programming over sums (N ≤ a few thousand)."""
     def preference(chosen):                  # fewer processes first, then higher indices
         return len(chosen), sorted(-i for i in chosen)
@@ -69,6 +71,8 @@ def choose_processes(groups: list, target: int) -> list:
             new, pick = total + int(groups[i]), chosen + (i,)
             if new not in best or preference(pick) < preference(best[new]):
                 best[new] = pick
+    if target >= 1:
+        best.pop(0)                           # a kill was asked for: never choose nothing
     total = min(best, key=lambda s: (abs(s - target), preference(best[s])))
     return sorted(best[total])
 
@@ -161,7 +165,7 @@ class Faults:
     def _kill_agents(self, launcher, t: float) -> None:
         specs = list(self.agent_specs)
         n = sum(len(robots_of(s)) for s in specs)
-        target = round(self.kill[0] * n)
+        target = max(1, round(self.kill[0] * n))
         chosen = [specs[i] for i in choose_processes([len(robots_of(s)) for s in specs], target)]
         by_name = {p.name: p for p in launcher.procs}
         robots = sorted(r for s in chosen for r in robots_of(s))
