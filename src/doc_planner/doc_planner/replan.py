@@ -18,9 +18,10 @@ import numpy as np
 
 from .costs import KLTerm, kl_divergence
 
-# Default trigger threshold on KL(℘̂‖℘*(t)) in bits; chosen, see the README ("Faults"): above what a
-# fault-free quickstart run shows at any tick, so only a swarm that has left its plan replans.
-DEFAULT_KL_THRESHOLD_BITS = 6.0
+# Default trigger threshold on KL(℘̂‖℘*(t)) in bits; chosen (README "Faults"): 2.8 x the largest value
+# a fault-free run showed at any tick (0.73 bits; quickstart and two generated scenarios, N = 10 and
+# 24), so only a swarm that has left its plan replans.
+DEFAULT_KL_THRESHOLD_BITS = 2.0
 # A new first interval shorter than this fraction of the plan's interval is merged into the next
 # one (a replan at t just before a frame time would otherwise leave a sliver interval).
 MIN_FIRST_INTERVAL = 0.5
