@@ -18,7 +18,7 @@ import time
 import numpy as np
 
 from doc_planner.kde import kde, predict_centres, truncation_error_bound
-from doc_agents.core import _direction, step_cores
+from doc_agents.core import Surroundings, _direction, step_cores
 from doc_agents.kernel_set import SPEED, STAMP, THETA, X, Y
 from doc_agents.truncation import near_kernel_state
 
@@ -47,8 +47,8 @@ def measure(n: int, cutoffs, scenario: str, plan_iterations: int):
     x_eval = centres[np.arange(n), state.own]
     p_full, g_full = kde(x_eval[:, None], centres, base.bandwidth, state.mask)
     plan = cores[0].plan
-    dir_full, _ = _direction(dataclasses.replace(base, kde_cutoff=np.inf), copy.deepcopy(state), 0.0, plan,
-                             cores[0].obstacles, None, cores[0].smoothed_plan, cores[0].support)
+    world = Surroundings(plan, cores[0].obstacles, smoothed_plan=cores[0].smoothed_plan, support=cores[0].support)
+    dir_full, _ = _direction(dataclasses.replace(base, kde_cutoff=np.inf), copy.deepcopy(state), 0.0, world)
     out = []
     for cutoff in [np.inf, *cutoffs]:
         config = dataclasses.replace(base, kde_cutoff=cutoff)
@@ -57,7 +57,7 @@ def measure(n: int, cutoffs, scenario: str, plan_iterations: int):
         p, g = kde(x_eval[:, None], c2, config.bandwidth, mask, count=count)
         trunc = copy.deepcopy(state)
         trunc.kernels, trunc.mask, trunc.own, trunc.count = kern, mask, own, count
-        d, _ = _direction(config, trunc, 0.0, plan, cores[0].obstacles, None, cores[0].smoothed_plan, cores[0].support)
+        d, _ = _direction(config, trunc, 0.0, world)
         cos = (d * dir_full).sum(1) / np.maximum(np.linalg.norm(d, axis=1) * np.linalg.norm(dir_full, axis=1), 1e-300)
         angle = np.degrees(np.arccos(np.clip(cos, -1, 1)))
         trial = copy.deepcopy(cores)

@@ -8,7 +8,7 @@ import pytest
 from doc_agents.control import (default_eta_doc, default_eta_goal, feedforward_velocity, heading_error,
                                 integrator_velocity, repulsive_field, slide_along_obstacles, speed_command,
                                 turn_rate)
-from doc_agents.core import doc_potential, goal_potential
+from doc_agents.core import NeighbourKernels, Repulsion, doc_potential, goal_potential
 from doc_agents.dynamics import clip_to_workspace, integrator_step, unicycle_step, wrap_angle
 from doc_planner.plan_field import PlanField
 
@@ -122,12 +122,12 @@ def test_doc_potential_gradient_matches_finite_differences_and_descends():
     # Points inside plan cells, some within ρ0 of the square (edge region) and of the disc.
     pts = np.array([[4.9, 3.37], [3.4, 5.1], [6.6, 4.8], [8.1, 3.6], [2.2, 8.8], [10.1, 7.3]])
 
-    def u(p):
-        return np.array([doc_potential(q[None], centres, np.ones((1, 25), bool), 0.8, plan, 4.2, obstacles,
-                                       1.0, 1.0, eta, rho0)[0][0] for q in p])
+    kernels, repulsion = NeighbourKernels(centres, np.ones((1, 25), bool), 0.8), Repulsion(obstacles, eta, rho0)
 
-    grads = np.array([doc_potential(q[None], centres, np.ones((1, 25), bool), 0.8, plan, 4.2, obstacles,
-                                    1.0, 1.0, eta, rho0)[1][0] for q in pts])
+    def u(p):
+        return np.array([doc_potential(q[None], kernels, plan, 4.2, repulsion, 1.0, 1.0)[0][0] for q in p])
+
+    grads = np.array([doc_potential(q[None], kernels, plan, 4.2, repulsion, 1.0, 1.0)[1][0] for q in pts])
     np.testing.assert_allclose(grads, finite_difference(u, pts), rtol=1e-5, atol=1e-12)
     step = 1e-4 / np.linalg.norm(grads, axis=1, keepdims=True)
     assert np.all(u(pts - step * grads) < u(pts))
@@ -187,8 +187,8 @@ def test_functional_attraction_is_the_gradient_of_the_global_mismatch():
         fd = np.array([(mismatch(xi + e) - mismatch(xi - e)) / 2e-4 for e in (np.array([1e-4, 0]),
                                                                               np.array([0, 1e-4]))])
         centres = np.concatenate([others, xi[None]])[None]
-        grad = functional_attraction_gradient(xi[None], centres, np.ones((1, n), bool), h,
-                                              plan.smoothed(h), 0.5, (), 1.0, 1.0, 1.0, 1.0)
+        grad = functional_attraction_gradient(xi[None], NeighbourKernels(centres, np.ones((1, n), bool), h),
+                                              plan.smoothed(h), 0.5, Repulsion((), 1.0, 1.0), 1.0, 1.0)
         # discretisation (0.05 grid, filtered plan) limits agreement to ~1e-3 of the vector's size
         np.testing.assert_allclose(grad[0], n * fd, rtol=0, atol=2e-3 * np.linalg.norm(n * fd))
 

@@ -27,7 +27,7 @@ The same vectorised function :func:`advance` runs one agent (N = 1) and a whole 
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -127,34 +127,53 @@ class AgentConfig:
                             **VARIANTS[self.gossip_variant])
 
 
-def doc_potential(points, centres, mask, bandwidth, plan, t_eval, obstacles, w_a, w_r, eta, rho0, count=None):
-    """U (5.5) with U_att (5.1) and its gradient at ``points`` (N, 2) for N agents.
+@dataclass(frozen=True)
+class NeighbourKernels:
+    """The kernels each agent's ℘̂ (5.10) sums: ``centres`` (N, K, 2) already predicted to the
+    evaluation time, ``mask`` (N, K) valid entries, ``bandwidth`` √c of H = c·I, ``count`` (N,) each
+    N_i when the rows are only the near ones (None: the mask's count)."""
+    centres: np.ndarray
+    mask: np.ndarray
+    bandwidth: float
+    count: np.ndarray | None = None
 
-    ``centres`` (N, K, 2) each agent's kernel centres already predicted to ``t_eval`` = t + δt,
-    ``mask`` (N, K) valid entries, ``count`` (N,) each N_i if ``centres`` is truncated.
+
+@dataclass(frozen=True)
+class Repulsion:
+    """U_rep (5.3)–(5.4): the ``obstacles`` and η, ρ₀."""
+    obstacles: tuple
+    eta: float
+    rho0: float
+
+
+def doc_potential(points, kernels: NeighbourKernels, plan, t_eval, repulsion: Repulsion, w_a, w_r):
+    """U (5.5) = w_a·U_att (5.1) + w_r·U_rep and its gradient at ``points`` (N, 2) for N agents, ℘̂ from
+    ``kernels`` (predicted to ``t_eval`` = t + δt) and ℘* = ``plan`` at ``t_eval``.
     Returns U (N,) and ∇U (N, 2).
     """
     pts = np.asarray(points, dtype=float)
-    p_hat, g_hat = kde(pts[:, None, :], centres, bandwidth, mask, count=count)
+    k = kernels
+    p_hat, g_hat = kde(pts[:, None, :], k.centres, k.bandwidth, k.mask, count=k.count)
     p_hat, g_hat = p_hat[:, 0], g_hat[:, 0]
     p_star, g_star = plan.value_and_gradient(pts, t_eval)
-    u_rep, g_rep = repulsive_field(pts, obstacles, eta, rho0)
+    u_rep, g_rep = repulsive_field(pts, repulsion.obstacles, repulsion.eta, repulsion.rho0)
     value = combined_potential(attractive_potential(p_hat, p_star), u_rep, w_a, w_r)
     grad = combined_potential(attractive_potential_gradient(p_hat, g_hat, p_star, g_star), g_rep, w_a, w_r)
     return value, grad
 
 
-def functional_attraction_gradient(points, centres, mask, bandwidth, smoothed_plan, t_eval, obstacles,
-                                   w_a, w_r, eta, rho0, count=None):
+def functional_attraction_gradient(points, kernels: NeighbourKernels, smoothed_plan, t_eval, repulsion: Repulsion,
+                                   w_a, w_r):
     """w_a·∇[(℘̂ − ℘*) ∗ K_H] + w_r·∇U_rep at ``points`` (N, 2) (the ``functional`` attraction).
 
     ``smoothed_plan`` is ``plan.smoothed(bandwidth)``; the agents' kernels are evaluated with
-    bandwidth √2·h (K_H ∗ K_H). Shapes as in :func:`doc_potential`; returns (N, 2).
+    bandwidth √2·h (K_H ∗ K_H). Arguments as in :func:`doc_potential`; returns (N, 2).
     """
     pts = np.asarray(points, dtype=float)
-    _, g_hat = kde(pts[:, None, :], centres, np.sqrt(2.0) * bandwidth, mask, count=count)
+    k = kernels
+    _, g_hat = kde(pts[:, None, :], k.centres, np.sqrt(2.0) * k.bandwidth, k.mask, count=k.count)
     _, g_star = smoothed_plan.value_and_gradient(pts, t_eval)
-    _, g_rep = repulsive_field(pts, obstacles, eta, rho0)
+    _, g_rep = repulsive_field(pts, repulsion.obstacles, repulsion.eta, repulsion.rho0)
     return combined_potential(mismatch_gradient(g_hat[:, 0], g_star), g_rep, w_a, w_r)
 
 
@@ -173,19 +192,37 @@ def support_pull_gradient(points, support, t_eval, weight: float, scale: float):
 @dataclass
 class SwarmState:
     """Stacked state of N agents for :func:`advance`: poses (N, 3), inertial velocity (N, 2),
-    padded kernel rows (N, K, 6) with ``mask`` (N, K) and the own-row index ``own`` (N,)."""
+    padded kernel rows (N, K, 6) with ``mask`` (N, K) and the own-row index ``own`` (N,); ``goals``
+    (N, 2) of a goal-following policy, ``moving`` (N,) bool (False: placed sensor, held still; None:
+    all move)."""
     poses: np.ndarray
     velocity: np.ndarray
     kernels: np.ndarray
     mask: np.ndarray
     own: np.ndarray
     count: np.ndarray | None = None      # N_i per agent when ``kernels`` holds only the near ones
+    goals: np.ndarray | None = None
+    moving: np.ndarray | None = None
 
 
-def _direction(config: AgentConfig, state: SwarmState, t: float, plan, obstacles, goals, smoothed_plan,
-               support=None, navigation=None):
+@dataclass(frozen=True)
+class Surroundings:
+    """What the N agents of one :func:`advance` share: the ``plan`` ℘* (a PlanField, or None), its
+    ``smoothed_plan`` = ``plan.smoothed(bandwidth)`` (functional attraction) and ``support`` =
+    ``plan.support_distance()`` (``support_pull``) — computed from the plan when None —, the
+    ``obstacles``, the currents ν(q) ``drift``, and ``navigation`` = (NavigationField, its ``stacked``
+    fields of the N agents' goals) for a policy that steers on one (navfn)."""
+    plan: object = None
+    obstacles: tuple = ()
+    drift: object = None
+    smoothed_plan: object = None
+    support: object = None
+    navigation: tuple | None = None
+
+
+def _direction(config: AgentConfig, state: SwarmState, t: float, world: Surroundings):
     """−∇U per agent (N, 2) and distance to goal (None for ``doc``)."""
-    xy = state.poses[:, :2]
+    xy, plan, obstacles = state.poses[:, :2], world.plan, world.obstacles
     rho0 = config.influence_distance
     if config.planned:
         k = state.kernels
@@ -194,41 +231,41 @@ def _direction(config: AgentConfig, state: SwarmState, t: float, plan, obstacles
         # The own predicted centre *is* the evaluation point (x + v·δt): taking it from the array makes
         # the own kernel's gradient exactly 0, not round-off that would swamp a faint far-off ℘*.
         x_eval = centres[np.arange(xy.shape[0]), state.own]
-        args = (x_eval, centres, state.mask, config.bandwidth)
-        rest = (t + config.lookahead, obstacles, config.w_a, config.w_r)
+        kernels = NeighbourKernels(centres, state.mask, config.bandwidth, state.count)
+        t_eval = t + config.lookahead
         if config.attraction == 'functional':
             eta = default_eta_functional(plan.max_density, rho0) if config.eta is None else config.eta
-            grad = functional_attraction_gradient(*args, smoothed_plan, *rest, eta, rho0, state.count)
+            grad = functional_attraction_gradient(x_eval, kernels, world.smoothed_plan, t_eval,
+                                                  Repulsion(obstacles, eta, rho0), config.w_a, config.w_r)
             scale = plan.max_density / config.bandwidth          # |∇(℘* ∗ K_H)| near the support
         else:
             eta = default_eta_doc(plan.max_density, rho0) if config.eta is None else config.eta
-            _, grad = doc_potential(*args, plan, *rest, eta, rho0, state.count)
+            _, grad = doc_potential(x_eval, kernels, plan, t_eval, Repulsion(obstacles, eta, rho0),
+                                    config.w_a, config.w_r)
             scale = plan.max_density ** 2 / config.bandwidth     # |℘*·∇℘*| near the support
-        if config.support_pull > 0 and support is not None:
-            grad = grad + support_pull_gradient(x_eval, support, t + config.lookahead, config.support_pull, scale)
+        if config.support_pull > 0 and world.support is not None:
+            grad = grad + support_pull_gradient(x_eval, world.support, t_eval, config.support_pull, scale)
         return -grad, None
     eta = default_eta_goal(rho0) if config.goal_eta is None else config.goal_eta
     steer = behaviour(config.policy).steer          # the policy's controller (doc_agents.behaviours)
-    _, grad = steer(xy, goals, navigation, obstacles, config.goal_w_a, config.goal_w_b, eta, rho0)
-    return -grad, np.linalg.norm(goals - xy, axis=1)
+    _, grad = steer(xy, state.goals, world.navigation, obstacles, config.goal_w_a, config.goal_w_b, eta, rho0)
+    return -grad, np.linalg.norm(state.goals - xy, axis=1)
 
 
-def advance(config: AgentConfig, state: SwarmState, t: float, dt: float, plan=None, obstacles=(),
-            goals=None, moving=None, rng=None, drift=None, smoothed_plan=None, support=None,
-            navigation=None) -> SwarmState:
+def advance(config: AgentConfig, state: SwarmState, t: float, dt: float, world: Surroundings = Surroundings(),
+            rng=None) -> SwarmState:
     """Integrate N agents from t to t + dt in equal substeps ≤ ``control_dt`` (modifies ``state``).
 
-    ``goals`` (N, 2) for ``sgd``/``assignment``; ``moving`` (N,) bool (False: placed sensor, held
-    still); ``rng`` for the integrator noise; ``drift`` currents ν(q); ``smoothed_plan`` =
-    ``plan.smoothed(bandwidth)`` for the functional attraction (computed here if not given);
-    ``support`` = ``plan.support_distance()`` for ``support_pull`` (likewise). ``navigation`` =
-    (NavigationField, its ``stacked`` fields of the N agents' goals) for ``navfn``.
+    ``state`` carries the agents' goals and which move (:class:`SwarmState`), ``world`` what they
+    share (:class:`Surroundings`); ``rng`` draws the integrator noise.
     """
+    plan, obstacles, drift = world.plan, world.obstacles, world.drift
     if config.planned and config.attraction == 'functional' and plan is not None \
-            and smoothed_plan is None:
-        smoothed_plan = plan.smoothed(config.bandwidth)
-    if config.planned and config.support_pull > 0 and plan is not None and support is None:
-        support = plan.support_distance()
+            and world.smoothed_plan is None:
+        world = replace(world, smoothed_plan=plan.smoothed(config.bandwidth))
+    if config.planned and config.support_pull > 0 and plan is not None and world.support is None:
+        world = replace(world, support=plan.support_distance())
+    moving = state.moving
     n_sub = max(1, int(np.ceil(dt / config.control_dt - 1e-9)))
     h = dt / n_sub
     n = state.poses.shape[0]
@@ -245,7 +282,7 @@ def advance(config: AgentConfig, state: SwarmState, t: float, dt: float, plan=No
         if not go.any():
             state.velocity[:] = 0.0
             continue
-        direction, dist = _direction(config, state, tau, plan, obstacles, goals, smoothed_plan, support, navigation)
+        direction, dist = _direction(config, state, tau, world)
         speed = np.where(go, np.broadcast_to(speed_command(config.speed, dist, config.slow_radius), (n,)), 0.0)
         if config.planned and config.feedforward:
             plan_control = plan.control(state.poses[:, :2], tau)
@@ -443,14 +480,14 @@ def step_cores(cores: list, t: float, dt: float, rng=None) -> None:
     for i, s in enumerate(states):
         kernels[i, :s.kernels.shape[1]] = s.kernels[0]
         mask[i, :s.kernels.shape[1]] = True
-    state = SwarmState(np.concatenate([s.poses for s in states]), np.concatenate([s.velocity for s in states]),
-                       kernels, mask, np.concatenate([s.own for s in states]))
     goals = None if first.goal is None else np.array([c.goal for c in cores])
-    moving = np.array([c.moving for c in cores])
+    state = SwarmState(np.concatenate([s.poses for s in states]), np.concatenate([s.velocity for s in states]),
+                       kernels, mask, np.concatenate([s.own for s in states]), goals=goals,
+                       moving=np.array([c.moving for c in cores]))
     navigation = None
     if first.navigation is not None and goals is not None:
         navigation = (first.navigation, first.navigation.stacked([c.robot_id for c in cores]))
-    state = advance(first.config, state, t, dt, first.plan, first.obstacles, goals, moving,
-                    first.rng if rng is None else rng, first.drift, first.smoothed_plan, first.support, navigation)
+    world = Surroundings(first.plan, first.obstacles, first.drift, first.smoothed_plan, first.support, navigation)
+    state = advance(first.config, state, t, dt, world, first.rng if rng is None else rng)
     for i, c in enumerate(cores):
         c._adopt(state.poses[i], state.velocity[i], t + dt)
