@@ -32,7 +32,7 @@ def test_all_at_once_start_waits_for_the_plan_and_completes(tmp_path, processes,
     assert spin_until(ros_node, lambda: all(ros_node.count_publishers(topics.AGENT_STATE.resolve(robot_id=i)) == 1
                                             for i in range(6)), timeout=120)
     spin_until(ros_node, lambda: any(t > 0 for t in clock), timeout=5.0)
-    assert clock and max(clock) == 0.0, 'the clock moved before a plan was latched'
+    assert not any(t > 0 for t in clock), 'the clock moved before a plan was latched'
     started['planner'] = processes('planner', run.planner.command())
     assert spin_until(ros_node, lambda: (out / 'report.json').is_file(), timeout=240), started['monitor'].log_tail()
     report = json.loads((out / 'report.json').read_text())

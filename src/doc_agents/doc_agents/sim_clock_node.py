@@ -20,7 +20,8 @@ Agents are discovered from the graph (topics /robot_<i>/state of the closed rost
 :class:`doc_msgs_py.roster.Roster`); nothing assumes that every robot of the roster is alive. A
 state topic outside the roster is ignored and counted (``foreign_state_topics``), with a warning.
 A second publisher on /clock is warned about by node name: only this node may move the run's time.
-Until the run starts, t = 0 is re-published so late agents learn the time and report.
+Until the run starts, t = 0 is re-published so late agents learn the time and report (with
+``wait_for_plan``, only once the plan is latched: agents waiting for it need not answer meanwhile).
 """
 from __future__ import annotations
 
@@ -173,9 +174,9 @@ class SimClockNode(Node):
 
     def _announce_start(self) -> None:
         """Before the first tick, repeat t = 0 so agents that start late still report."""
-        if self._running:
-            return
-        if self._plan_latched and self._barrier.ready_to_start(time.monotonic() - self._started_wall) and \
+        if self._running or not self._plan_latched:
+            return          # agents waiting for a plan need not answer t = 0 announcements meanwhile
+        if self._barrier.ready_to_start(time.monotonic() - self._started_wall) and \
                 not self._barrier.waiting_for():
             self._running = True
             self.get_logger().info(f'starting with {len(self._barrier.reported)} agents')

@@ -4,8 +4,9 @@ the ROS launch file (launch/doc_swarm.launch.py) all build their nodes from thes
 of spelling command lines; :meth:`NodeSpec.command` turns one into `ros2 run PKG EXE --ros-args ...`
 (or the ament-index executable when the ros2 CLI is absent, :func:`doc_swarm.procs.ros2_run_command`).
 
-A run (README "Running a scenario") is started in two stages: the planner (planned policies only),
-then, once the plan is latched, the monitor, the sim_clock and the agent processes.
+A run (README "Running a scenario") starts every node at once: the agent processes start up while
+the planner solves, and the sim_clock (``wait_for_plan`` for planned policies) releases the first
+tick only once the plan is latched and every agent has reported.
 """
 from __future__ import annotations
 
@@ -106,9 +107,8 @@ def agents(scenario_file, robots: range, per_process: int, goal_density=None, **
 
 @dataclass(frozen=True)
 class RunGraph:
-    """Every node of one run, in start order: ``planner`` (None for unplanned policies), then
-    ``core`` (monitor, sim_clock, and swarm_sim in external dynamics) and ``agent_processes`` once the
-    plan is latched."""
+    """Every node of one run: ``planner`` (None for unplanned policies), ``core`` (monitor, sim_clock, and
+    swarm_sim in external dynamics) and ``agent_processes``."""
     planner: NodeSpec | None
     core: tuple
     agent_processes: tuple
@@ -129,14 +129,13 @@ def run_graph(scenario, scenario_file: Path, out: Path, robots: range, per_proce
     return RunGraph(
         planner=planner(scenario_file, method, save_dir=out) if planned else None,
         core=(monitor(scenario_file, method if planned else 'none', out, scenario.agents.count, start_timeout),
-              sim_clock(scenario_file, scenario.agents.count, start_timeout), *simulator),
+              sim_clock(scenario_file, scenario.agents.count, start_timeout, wait_for_plan=planned), *simulator),
         agent_processes=tuple(agents(scenario_file, robots, per_process, goal_density)))
 
 
 def launch_graph(scenario_name: str, out: str, agents_per_process: str = 'auto') -> RunGraph:
     """The graph for `ros2 launch doc_swarm doc_swarm.launch.py` (apt installs): the same nodes as
-    `doc-swarm run`, all started at once — the sim_clock holds the first tick until the plan is
-    latched (``wait_for_plan``) instead of the launcher waiting for it."""
+    `doc-swarm run`, all started at once (the sim_clock holds the first tick until the plan is latched)."""
     from doc_msgs_py.scenario_files import load_named_scenario, resolve_scenario_path
     scenario = load_named_scenario(scenario_name)        # ScenarioError names the key before anything starts
     out_dir = Path(out).resolve()
@@ -146,10 +145,5 @@ def launch_graph(scenario_name: str, out: str, agents_per_process: str = 'auto')
         from doc_planner.static_goal import write_static_goal
         goal_density, _ = write_static_goal(scenario, out_dir)
     per_process = procs.robots_per_process(agents_per_process, scenario.agents.count)
-    nodes = run_graph(scenario, resolve_scenario_path(scenario_name), out_dir, range(scenario.agents.count),
-                      per_process, start_timeout=None, goal_density=goal_density)
-    planned = nodes.planner is not None
-    monitor_node, clock_node, *simulator = nodes.core
-    clock_node = NodeSpec(clock_node.name, clock_node.package, clock_node.executable,
-                          {**clock_node.parameters, 'wait_for_plan': planned}, clock_node.remappings)
-    return RunGraph(nodes.planner, (monitor_node, clock_node, *simulator), nodes.agent_processes)
+    return run_graph(scenario, resolve_scenario_path(scenario_name), out_dir, range(scenario.agents.count),
+                     per_process, start_timeout=None, goal_density=goal_density)

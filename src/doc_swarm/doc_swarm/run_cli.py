@@ -4,7 +4,8 @@ Every node is its own process, started through `ros2 run <pkg> <exe> --ros-args 
 CLI exists, else the same executable from the ament index; which nodes, with which parameters, is
 :mod:`doc_swarm.graph`. The launcher waits on readiness (the
 latched plan, the first tick the sim_clock releases once every agent reports), never on sleeps;
-it stops every process group it started on success, failure and Ctrl-C.
+it stops every process group it started on success, failure and Ctrl-C. All nodes start at once;
+the agents come up while the planner solves.
 """
 from __future__ import annotations
 
@@ -175,6 +176,12 @@ class Launcher:
         nodes = self.node_graph(goal_density)
         if nodes.planner is not None:
             self.core['planner'] = self.start_node(nodes.planner)
+        # Everything starts while the planner solves (process start-up overlaps planning); the sim_clock
+        # holds the first tick until the plan is latched (graph.run_graph: wait_for_plan).
+        for node in nodes.core:
+            self.core[node.name] = self.start_node(node)
+        self.start_agents(nodes.agent_processes)
+        if nodes.planner is not None:
             print(f'planning ({method}) ...', flush=True)
 
             def planned():
@@ -184,9 +191,6 @@ class Launcher:
                 return st is not None and st.message == 'done'
             self.wait(planned, args.plan_timeout, 'the plan')
             print(plan_ready_line(self.watcher.status, self.out), flush=True)
-        for node in nodes.core:
-            self.core[node.name] = self.start_node(node)
-        self.start_agents(nodes.agent_processes)
         self.wait(lambda: self.watcher.clock > 0, args.start_timeout, 'every agent to report (first tick)')
         started = time.monotonic()
         self._progress(lambda: self.watcher.final is not None, s.time.horizon, args.run_timeout)
