@@ -28,6 +28,7 @@ Variants (:class:`GossipConfig`):
 """
 from __future__ import annotations
 
+import itertools
 import math
 from collections import Counter
 from dataclasses import dataclass, field
@@ -61,6 +62,7 @@ class GossipMessage:
     stamp: float
     rows: np.ndarray
     digest: tuple = (0, 0)
+    head: tuple = field(init=False, repr=False, compare=False)   # (kind, sender, dest, x, y, stamp)
 
     def __post_init__(self):
         # Normalise types once, at construction (a broadcast is delivered d times): receivers then
@@ -73,6 +75,8 @@ class GossipMessage:
         set_(self, 'stamp', float(self.stamp))
         set_(self, 'rows', as_rows(self.rows))
         set_(self, 'digest', (int(self.digest[0]), int(self.digest[1])))
+        # built once: a broadcast reaches d receivers, each reads it in receive()
+        set_(self, 'head', (float(self.kind), float(self.sender_id), float(self.dest_id), *self.sender_xy, self.stamp))
 
     @property
     def nbytes(self) -> int:
@@ -211,12 +215,7 @@ class GossipAgent:
         return out
 
     # -- receiving -----------------------------------------------------------------------------
-    @staticmethod
-    def _header_values(msg):
-        """(kind, sender, dest, x, y, stamp) of a message; None if it is not a GossipMessage."""
-        if not isinstance(msg, GossipMessage):
-            return None
-        return (msg.kind, msg.sender_id, msg.dest_id, msg.sender_xy[0], msg.sender_xy[1], msg.stamp)
+    _NO_HEAD = (-1.0, -1.0, 0.0, np.nan, np.nan, np.nan)      # what a non-message reads as (malformed)
 
     def receive(self, messages, now: float) -> list:
         """Process one message or a batch; returns the replies to send (possibly empty).
@@ -230,9 +229,9 @@ class GossipAgent:
         """
         if isinstance(messages, GossipMessage):
             messages = [messages]
-        heads = [self._header_values(m) for m in messages]
-        table = np.array([h if h is not None else (-1, -1, 0, np.nan, np.nan, np.nan) for h in heads],
-                         dtype=float).reshape(-1, 6)
+        heads = [m.head if isinstance(m, GossipMessage) else None for m in messages]
+        table = np.fromiter(itertools.chain.from_iterable(h or self._NO_HEAD for h in heads), float,
+                            count=6 * len(heads)).reshape(-1, 6)
         ok = (np.isin(table[:, 0], KINDS) & (table[:, 1] >= 0) & np.isfinite(table[:, 3:]).all(axis=1))
         # First failing check decides the status code (index into _STATUS).
         code = np.where(ok, 0, 1)
@@ -247,8 +246,8 @@ class GossipAgent:
         for c, count in enumerate(np.bincount(code, minlength=len(_STATUS))):
             if count:
                 self.counters[_COUNTER[c]] += int(count)
-        self.last_status = [(None if h is None else h[1], None if h is None else h[0], _STATUS[c])
-                            for h, c in zip(heads, code)]
+        self.last_status = [(None, None, _STATUS[c]) if h is None else (m.sender_id, m.kind, _STATUS[c])
+                            for m, h, c in zip(messages, heads, code.tolist())]
         good = code == 0
         accepted = [m for m, g in zip(messages, good) if g]
         if not accepted:
