@@ -162,3 +162,15 @@ def test_summary_lists_the_replans(tmp_path):
                                                        'planned_agents': 8, 'replanned_at_s': 3.0}))
     replans = f.summary(tmp_path)['replans']
     assert [r['reason'] for r in replans] == ['robots_lost', 'kl'] and replans[0]['planned_agents'] == 8
+
+
+def test_restart_without_a_planner_is_ignored(capsys):
+    s = load_named_scenario('quickstart')
+    f = faults.Faults.from_args(args(restart_planner=10.0), s)
+
+    class AgentsOnly:               # `doc-swarm agents`: no planner among its processes
+        core: dict = {}
+    f.on_tick(AgentsOnly(), 20.0)
+    f.on_tick(AgentsOnly(), 30.0)
+    assert capsys.readouterr().err.count('ignored') == 1
+    assert f.summary()['planner_restarted_at_s'] is None

@@ -179,6 +179,10 @@ class Faults:
               f'{", ".join(s.name for s in chosen)}', file=sys.stderr, flush=True)
 
     def _restart_planner(self, launcher, t: float) -> None:
+        if 'planner' not in launcher.core:          # `doc-swarm agents`: the planner runs elsewhere
+            self.done['planner_restarted_at_s'] = None
+            print('fault: --restart-planner ignored, this launcher runs no planner', file=sys.stderr, flush=True)
+            return
         old = launcher.core.pop('planner')
         _kill_group(old)
         old.popen.wait(timeout=10)
