@@ -16,8 +16,9 @@ replan_kl_threshold : float  bits (default doc_planner.replan.DEFAULT_KL_THRESHO
 planned_agents : int  robots the published plan was made for (0: agents.count; a restarted planner's plan_v<n>)
 
 Publishes the plan's control field u*(x, t) on /doc/plan/velocity (latched, same plan_version) for
-agents that feed it forward. Publishes /doc/planner/status (latched) while solving and when done or failed; a planning failure
-is reported there with its reason and logged, the node keeps running. The final 'done' status is level
+agents that feed it forward. Publishes /doc/planner/status (latched) while solving and when done or
+failed (and 'replanned' after each replan); a planning failure is reported there with its reason and
+logged, the node keeps running. The final 'done' status is level
 WARN when the plan is infeasible or the optimiser stopped at its iteration limit (values ``feasible``,
 ``stopped_at_iteration_limit``; the reasons are logged and in plan.json ``warnings``). /doc/plan/current carries
 the frame nearest the sim time for rviz/Foxglove.
