@@ -67,7 +67,10 @@ def test_external_dynamics_match_embedded_on_the_same_seed(tmp_path):
 def test_wall_time_run_at_a_high_rate_completes(tmp_path):
     scenario = write_scenario(tmp_path, **SHORT)
     out_dir = tmp_path / 'wall'
-    proc = _run(scenario, out_dir, '--dynamics', 'external', '--clock', 'wall', '--rate', '400')
+    # 200x: 54 s wall for 3 h. The heading law (7.5) with gain 1/period needs the odometry-to-command
+    # latency (x the rate, in sim s) well below the command period (one tick, 180 s): at 400x on the
+    # loaded 2-core machine it was not (KL ratio 0.975; 200x: 0.667, lockstep 0.624; README).
+    proc = _run(scenario, out_dir, '--dynamics', 'external', '--clock', 'wall', '--rate', '200')
     out = _finish(proc)
     assert proc.returncode == 0, out[-3000:]
     report = json.loads((out_dir / 'report.json').read_text())

@@ -5,6 +5,7 @@ Parameters
 scenario : str          scenario file or shipped name (robots, model, limits, currents, noise, seed)
 show_radio : bool       also draw every robot's radio range in /doc/markers
 odom_frame : str        frame_id of the odometry and markers (default map)
+odom_period : float     free (wall) time: sim s between odometry messages between ticks (0: tick / 5)
 
 Integrates every robot of the roster 0..N−1 from its latest /robot_<i>/cmd_vel (zero-order hold,
 :class:`doc_agents.swarm_sim.SwarmDynamics`, substeps ≤ time.control_dt, the embedded agents' dynamics
@@ -14,10 +15,15 @@ functions, currents and noise) and publishes /robot_<i>/odom stamped with the si
 (:func:`~doc_msgs_py.runtime.take_pending`; an agent publishes its command for t − tick before the state
 that lets the sim_clock release t), integrates t − tick → t, then publishes odometry for t, which the
 agents read to compute their commands for t. A repeated time (the start announcement) re-publishes
-the current odometry. Initial poses are the agents' seeded ones (:mod:`doc_agents.swarm_setup`).
+the current odometry. In free (wall) time the commands are held in continuous time: the sim
+integrates to the current sim time (the last tick + wall time since × sim.real_time_factor, at most
+one tick ahead) before it takes each command, and publishes odometry every odom_period too, as a
+robot's driver does — a robot commanded more often than once a tick must also be measured so. Initial poses are the agents' seeded ones (:mod:`doc_agents.swarm_setup`).
 Malformed commands are counted and dropped; the node keeps running.
 """
 from __future__ import annotations
+
+import time
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
@@ -39,6 +45,7 @@ class SwarmSimNode(Node):
         self.declare_parameter('scenario', '', d('scenario file or shipped name'))
         self.declare_parameter('show_radio', False, d('draw radio ranges in /doc/markers'))
         self.declare_parameter('odom_frame', 'map', d('frame_id of odometry and markers'))
+        self.declare_parameter('odom_period', 0.0, d('free time: sim s between odometry messages (0: tick / 5)'))
         from doc_msgs_py.scenario_files import load_named_scenario
 
         from .agent_node import shared_setup
@@ -66,6 +73,11 @@ class SwarmSimNode(Node):
                 lambda msg, i=i: self._on_cmd(i, msg), topics.CMD_VEL.qos))
         self._markers = self.create_publisher(topics.MARKERS.msg_type, topics.MARKERS.name, topics.MARKERS.qos)
         self.create_subscription(topics.CLOCK.msg_type, topics.CLOCK.name, self._on_clock, topics.CLOCK.qos)
+        self._free = s.sim.mode == 'free'
+        self._heard_at = None             # wall time of the last accepted tick (free mode)
+        if self._free:
+            period = self.get_parameter('odom_period').value or s.time.tick / 5.0
+            self.create_timer(period / s.sim.real_time_factor, self._between_ticks)
         self.get_logger().info(f'simulating {self.sim.count} {c.model} robots (substeps <= {s.time.control_dt:g} s)')
 
     def _on_cmd(self, robot: int, msg) -> None:
@@ -77,6 +89,8 @@ class SwarmSimNode(Node):
                                    f'{self.malformed} so far', throttle_duration_sec=5.0)
             return
         self.commands_received += 1
+        if self._free:
+            self.sim.step_to(self._now() / self.T)      # the previous command held until now
         # SI (m/s, rad/s) → scenario units, those of the dynamics
         self.sim.command(robot, forward * self.T / self.L, left * self.T / self.L, turn * self.T)
 
@@ -87,7 +101,19 @@ class SwarmSimNode(Node):
         for i, sub in enumerate(self._cmd_subs):
             take_pending(sub, lambda m, i=i: self._on_cmd(i, m))
         self.sim.step_to(t / self.T)
-        self.publish(t)
+        self._heard_at = time.monotonic()
+        self.publish(max(t, self.sim.t * self.T))
+
+    def _now(self) -> float:
+        """Free mode: the current sim time, s (at most one tick past the last one heard)."""
+        s, t = self.scenario, self.clock.now
+        if self._heard_at is None:
+            return t
+        return t + min(s.time.tick, (time.monotonic() - self._heard_at) * s.sim.real_time_factor)
+
+    def _between_ticks(self) -> None:
+        if self._heard_at is not None and self.sim.step_to(self._now() / self.T):
+            self.publish(self.sim.t * self.T)
 
     def publish(self, t: float) -> None:
         L, T = self.L, self.T
