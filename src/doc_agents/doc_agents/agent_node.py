@@ -9,6 +9,8 @@ policy : str           one of doc_msgs_py.policies.POLICIES (doc, sgd, assignmen
 gossip_variant : str   'push_pull' (the paper's protocol) | 'overhear' | 'exchange_only'
 goal_density : str     sgd/assignment/navfn on a coverage scenario: goal_density.npz (`doc-swarm plan --static-goal`)
 stats_period : int     ticks between /doc/agent_stats reports
+planner_id : int       the run's planner id: a plan or plan velocity stamped with another is rejected
+                       (``rejected.plan.foreign_planner``), whatever its version; 0 takes any plan
 
 Per /clock tick t: merge the gossip already delivered (rclpy would hand it over one message per wait,
 after the step), integrate from the previous tick to t in control_dt steps (steering down the
@@ -82,6 +84,7 @@ class AgentNode(Node):
         self.declare_parameter('gossip_variant', 'push_pull', d('push_pull | overhear | exchange_only'))
         self.declare_parameter('stats_period', 10, d('ticks between /doc/agent_stats reports'))
         self.declare_parameter('goal_density', '', d('sgd/assignment/navfn goal density file (coverage scenarios)'))
+        self.declare_parameter('planner_id', 0, d("the run's planner id (0: any plan)"))
         self.robot_id = self.get_parameter('robot_id').value if robot_id is None else robot_id
         if self.robot_id < 0:
             raise ValueError("parameter 'robot_id' (>= 0) is required")
@@ -234,15 +237,25 @@ class AgentNode(Node):
             self.get_logger().error(f"rejected {kind.replace('_', ' ')}: {exc}")
             return None
 
+    def _foreign(self, message, kind: str) -> bool:
+        """A plan (or its velocity) from another planner than the run's (README "Whose plan")."""
+        expected = self.get_parameter('planner_id').value
+        if not expected or message.planner_id == expected:
+            return False
+        self.rejected[(kind, 'foreign_planner')] += 1
+        self.get_logger().warn(f"rejected {kind.replace('_', ' ')} v{message.version} of planner_id "
+                               f"{message.planner_id} (this run's is {expected})", throttle_duration_sec=2.0)
+        return True
+
     def _on_plan(self, msg) -> None:
         plan = self._decoded(decode_plan, msg, 'plan')
-        if plan is not None:
+        if plan is not None and not self._foreign(plan, 'plan'):
             self._received_plan = plan
             self._adopt_plan()
 
     def _on_plan_velocity(self, msg) -> None:
         velocity = self._decoded(decode_plan_velocity, msg, 'plan_velocity')
-        if velocity is not None:
+        if velocity is not None and not self._foreign(velocity, 'plan_velocity'):
             self._received_velocity = velocity
             self._adopt_plan()
 
