@@ -23,7 +23,8 @@ def scaled_scenario(n: int, horizon_h: float = 1.5, seed: int = 1, plan_iteratio
         'units': {'length': 'km', 'time': 'h'},
         'workspace': {'x': [0.0, width], 'y': [0.0, height]},
         'grid': {'nx': max(8, round(width)), 'ny': max(8, round(height))},
-        'time': {'horizon': horizon_h, 'plan_dt': 0.5, 'control_dt': 1.0 / 1200.0, 'tick': 0.05},
+        'time': {'horizon': horizon_h, 'plan_dt': horizon_h / max(1, round(horizon_h / 0.5)),   # frames ≈ 0.5 h
+                 'control_dt': 1.0 / 1200.0, 'tick': 0.05},
         'obstacles': [],
         'agents': {'count': n, 'model': 'single_integrator', 'speed': 1.5, 'max_turn_rate': 0.52,
                    'noise_sigma': 0.1, 'comm_radius': 2.0, 'kde_bandwidth': 0.6, 'lookahead': 0.05},
