@@ -19,7 +19,7 @@ import numpy as np
 
 from doc_planner.kde import kde, predict_centres, truncation_error_bound
 from doc_agents.core import Surroundings, _direction, step_cores
-from doc_agents.kernel_set import SPEED, STAMP, THETA, X, Y
+from doc_msgs_py.kernels import SPEED, STAMP, THETA, X, Y
 from doc_agents.truncation import near_kernel_state
 
 from profile_agents import prepared_swarm

@@ -7,6 +7,7 @@ import pytest
 from std_msgs.msg import Float64MultiArray
 
 from doc_msgs_py import codecs, topics
+from doc_msgs_py.kernels import KERNEL_HEADER, PUSH, KernelMessage
 from tests.conftest import spin_until
 
 pytestmark = pytest.mark.ros
@@ -86,7 +87,7 @@ def test_malformed_plan_velocity_rejected(mutate, error, words):
 
 def test_kernel_message_roundtrip(ros_node):
     rows = np.array([[0, 10.0, 1.5, -2.0, 0.3, 0.2], [7, 9.5, 100.0, 50.0, -3.0, 0.0]])
-    msg = codecs.KernelMessage(kind=codecs.KIND_PUSH, sender_id=7, dest_id=0, sender_xy=(100.0, 50.0),
+    msg = KernelMessage(kind=PUSH, sender_id=7, dest_id=0, sender_xy=(100.0, 50.0),
                                stamp=10.0, rows=rows, digest=(2, 2 ** 53 - 1))
     wire = _through_ros(ros_node, topics.GOSSIP_CELL, codecs.encode_kernel_message(msg),
                         topics.gossip_cell_topic(-1, 2))
@@ -177,16 +178,21 @@ def test_malformed_plan_rejected(mutate, error, words):
         codecs.decode_plan(_mutated_plan(mutate))
 
 
-def _kernel_msg(**changes):
+def _kernel_msg(wire_header=None, **changes):
+    """A kernel message on the wire; ``wire_header`` overwrites header values after encoding (values
+    the record itself would not hold, e.g. a fractional sender id)."""
     fields = dict(kind=0, sender_id=1, dest_id=-1, sender_xy=(0.0, 0.0), stamp=1.0,
                   rows=np.array([[1, 1.0, 0.0, 0.0, 0.0, 0.1]]))
     fields.update(changes)
-    return codecs.encode_kernel_message(codecs.KernelMessage(**fields))
+    msg = codecs.encode_kernel_message(KernelMessage(**fields))
+    for name, value in (wire_header or {}).items():
+        msg.data[KERNEL_HEADER.index(name)] = value
+    return msg
 
 
 @pytest.mark.parametrize('msg, error, words', [
     (_kernel_msg(kind=5), codecs.FieldError, 'unknown kind'),
-    (_kernel_msg(sender_id=1.5), codecs.FieldError, 'sender/dest'),
+    (_kernel_msg(wire_header={'sender_id': 1.5}), codecs.FieldError, 'sender/dest'),
     (_kernel_msg(dest_id=-7), codecs.FieldError, 'sender/dest'),
     (_kernel_msg(digest=(3, 2 ** 53)), codecs.FieldError, 'digest'),
     (_kernel_msg(digest=(-1, 0)), codecs.FieldError, 'digest'),

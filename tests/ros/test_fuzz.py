@@ -20,6 +20,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
 from doc_msgs_py import codecs, topics
+from doc_msgs_py.kernels import KernelMessage
 from doc_swarm import graph
 from tests.conftest import spin_until
 from tests.ros.test_agents_lockstep import SCENARIO, _plan
@@ -101,7 +102,7 @@ def _hostile_gossip(rng, xy):
         else:
             rows = np.array([bad_rows[i % 3]])
             expect_rows += 1
-        msgs.append(codecs.encode_kernel_message(codecs.KernelMessage(rows=rows, **header)))
+        msgs.append(codecs.encode_kernel_message(KernelMessage(rows=rows, **header)))
     return msgs, expect_rows
 
 

@@ -54,7 +54,7 @@ def run_swarm(scenario, out, *options, capture: bool = False):
 def _capture_pushes(pushes, stop):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
-    from doc_agents.gossip import PUSH
+    from doc_msgs_py.kernels import PUSH
     from doc_msgs_py import codecs, topics
     context = rclpy.Context()
     rclpy.init(context=context)

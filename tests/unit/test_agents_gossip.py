@@ -6,7 +6,7 @@ from scipy.sparse.csgraph import connected_components, shortest_path
 from scipy.spatial.distance import cdist
 from scipy.stats import multivariate_normal
 
-from doc_agents.gossip import (BEACON, BROADCAST, PUSH, REPLY, GossipAgent, GossipConfig, GossipMessage,
+from doc_agents.gossip import (BEACON, BROADCAST, PUSH, REPLY, GossipAgent, GossipConfig, KernelMessage,
                                InProcessRadio, simulate_gossip)
 from doc_planner.kde import kde
 
@@ -86,8 +86,8 @@ def test_chain_needs_multi_hop_relay():
 def test_out_of_range_message_is_dropped_not_merged():
     agent = GossipAgent(0, GossipConfig(comm_radius=1.0), np.random.default_rng(0))
     agent.set_own(0.0, 0.0, 0.0, 0.0, 0.0)
-    far = GossipMessage(BEACON, 7, BROADCAST, (1.5, 0.0), 0.0, [[7, 0.0, 1.5, 0.0, 0, 0]])
-    relayed = GossipMessage(PUSH, 3, 0, (0.5, 0.0), 0.0, [[7, 0.0, 1.5, 0.0, 0, 0], [3, 0, 0.5, 0, 0, 0]])
+    far = KernelMessage(BEACON, 7, BROADCAST, (1.5, 0.0), 0.0, [[7, 0.0, 1.5, 0.0, 0, 0]])
+    relayed = KernelMessage(PUSH, 3, 0, (0.5, 0.0), 0.0, [[7, 0.0, 1.5, 0.0, 0, 0], [3, 0, 0.5, 0, 0, 0]])
     assert agent.receive(far, 0.0) == []
     assert agent.counters['dropped_out_of_range'] == 1 and len(agent.kernels) == 1
     replies = agent.receive(relayed, 0.0)
@@ -193,7 +193,7 @@ def test_push_skipped_when_digests_agree_and_overhear_flag():
     assert all(a.eligible_partners().size == 0 for a in agents)
     assert all([m.kind for m in a.outgoing(2.0)] == [BEACON] for a in agents)
     # A push addressed to someone else: ignored unless overhearing.
-    other = GossipMessage(PUSH, 1, 2, (1.0, 0.0), 2.0, [[9, 2.0, 1.0, 0.5, 0, 0]])
+    other = KernelMessage(PUSH, 1, 2, (1.0, 0.0), 2.0, [[9, 2.0, 1.0, 0.5, 0, 0]])
     before = agents[0].counters['dropped_not_addressed']
     agents[0].receive(other, 2.0)
     assert agents[0].counters['dropped_not_addressed'] == before + 1
@@ -208,10 +208,10 @@ def test_malformed_messages_counted_and_survived():
     agent = GossipAgent(0, GossipConfig(comm_radius=5.0), np.random.default_rng(0))
     agent.set_own(0.0, 0, 0, 0, 0)
     with pytest.raises(ValueError):
-        GossipMessage(PUSH, 1, 0, (0, 0), 0.0, np.zeros((2, 5)))
-    bad_kind = GossipMessage(9, 1, 0, (0, 0), 0.0, [[1, 0, 0, 0, 0, 0]])
-    bad_xy = GossipMessage(PUSH, 1, 0, (np.nan, 0), 0.0, [[1, 0, 0, 0, 0, 0]])
-    bad_rows = GossipMessage(PUSH, 2, 0, (1, 0), 0.0, [[np.nan, 0, 0, 0, 0, 0], [2, 0, 1, 0, 0, 0]])
+        KernelMessage(PUSH, 1, 0, (0, 0), 0.0, np.zeros((2, 5)))
+    bad_kind = KernelMessage(9, 1, 0, (0, 0), 0.0, [[1, 0, 0, 0, 0, 0]])
+    bad_xy = KernelMessage(PUSH, 1, 0, (np.nan, 0), 0.0, [[1, 0, 0, 0, 0, 0]])
+    bad_rows = KernelMessage(PUSH, 2, 0, (1, 0), 0.0, [[np.nan, 0, 0, 0, 0, 0], [2, 0, 1, 0, 0, 0]])
     agent.receive([bad_kind, bad_xy, 'garbage', bad_rows], 0.0)
     assert agent.counters['dropped_malformed'] == 3
     assert agent.counters['rows_rejected'] == 1
@@ -219,12 +219,15 @@ def test_malformed_messages_counted_and_survived():
     assert [s for _, _, s in agent.last_status] == ['malformed', 'malformed', 'malformed', 'ok']
 
 
-def test_header_round_trip():
-    msg = GossipMessage(REPLY, 4, 9, (1.5, -2.0), 3.25, [[4, 3.25, 1.5, -2.0, 0.1, 0.2]], (1, 2 ** 52 + 7))
-    back = GossipMessage.from_header(msg.header(), msg.rows)
-    assert back == GossipMessage(REPLY, 4, 9, (1.5, -2.0), 3.25, back.rows, (1, 2 ** 52 + 7))
-    np.testing.assert_array_equal(back.rows, msg.rows)
-    assert msg.nbytes == 64 + 48
+def test_one_record_in_both_units():
+    """The protocol's message is the wire's (doc_msgs_py.kernels): SI ↔ scenario units by ``scaled``."""
+    msg = KernelMessage(REPLY, 4, 9, (1.5, -2.0), 3.25, [[4, 3.25, 1.5, -2.0, 0.1, 0.2]], (1, 2 ** 52 + 7))
+    si = msg.scaled(1000.0, 3600.0)                 # km, h → m, s
+    assert (si.sender_xy, si.stamp, si.digest) == ((1500.0, -2000.0), 11700.0, (1, 2 ** 52 + 7))
+    np.testing.assert_allclose(si.rows, [[4, 11700.0, 1500.0, -2000.0, 0.1, 0.2 / 3.6]])
+    back = si.scaled(1 / 1000.0, 1 / 3600.0)
+    np.testing.assert_allclose(back.rows, msg.rows)
+    assert back.head == msg.head and msg.nbytes == 8 * 10 + 48      # 10 header values + one 6-value row
 
 
 def test_overhearing_is_faster_in_rounds():

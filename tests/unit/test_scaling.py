@@ -5,8 +5,10 @@ import pytest
 
 from doc_planner.kde import kde, near_kernels, truncation_error_bound
 from doc_agents.core import AgentConfig, AgentCore, step_cores
-from doc_agents.gossip_rx import WIRE_HEADER_VALUES, GossipFaults, LossCounter, SendSequence, wire_bytes
-from doc_agents.kernel_set import ID, X, merge_into, merge_rows
+from doc_agents.gossip_rx import GossipFaults, LossCounter, SendSequence
+from doc_msgs_py.kernels import KernelMessage, wire_bytes
+from doc_agents.kernel_set import merge_into, merge_rows
+from doc_msgs_py.kernels import ID, X
 from doc_agents.truncation import near_kernel_state
 
 
@@ -125,8 +127,7 @@ def test_loss_counter_counts_gaps_per_cell_and_sender():
 
 def test_wire_bytes_matches_codec_header():
     codecs = pytest.importorskip('doc_msgs_py.codecs')
-    assert WIRE_HEADER_VALUES == len(codecs.KERNEL_HEADER)
-    msg = codecs.encode_kernel_message(codecs.KernelMessage(0, 1, -1, (0.0, 0.0), 0.0, np.zeros((3, 6)), seq=4))
+    msg = codecs.encode_kernel_message(KernelMessage(0, 1, -1, (0.0, 0.0), 0.0, np.zeros((3, 6)), seq=4))
     assert 8 * len(msg.data) == wire_bytes(3)
     assert codecs.decode_kernel_message(msg).seq == 4
 

@@ -38,16 +38,18 @@ from doc_msgs_py import topics
 from doc_msgs_py.clock_guard import ticks_ahead_allowed
 from doc_msgs_py.policies import policy_info
 from doc_msgs_py.runtime import GuardedClock, spin_nodes, take_pending
-from doc_msgs_py.codecs import (AgentState, DecodeError, KernelMessage, KeyValueReport, 
+from doc_msgs_py.codecs import (AgentState, DecodeError, KeyValueReport,
                                 decode_kernel_message, decode_plan, decode_plan_velocity, encode_agent_state,
                                 encode_kernel_message, encode_report)
 
 from .dynamics import wrap_angle
 from .external_agent import ExternalRunner, make_drive
 from .baselines import seeded_rng
-from .gossip import GossipMessage, neighbourhood_cell
-from .gossip_rx import GossipFaults, LossCounter, SendSequence, wire_bytes
-from .kernel_set import IMPLAUSIBLE, ROW_WIDTH, implausible_row_codes
+from .gossip import neighbourhood_cell
+from .gossip_rx import GossipFaults, LossCounter, SendSequence
+from doc_msgs_py.kernels import ROW_WIDTH, KernelMessage
+
+from .kernel_set import IMPLAUSIBLE, implausible_row_codes
 from .swarm_setup import SwarmSetup, swarm_setup
 
 _SETUPS: dict = {}
@@ -162,12 +164,9 @@ class AgentNode(Node):
         if self._gossip_pub is None:
             return
         for m in messages:
-            wire = KernelMessage(kind=m.kind, sender_id=m.sender_id, dest_id=m.dest_id,
-                                 sender_xy=(m.sender_xy[0] * self.setup.L, m.sender_xy[1] * self.setup.L),
-                                 stamp=m.stamp * self.setup.T, rows=self.setup.rows_to_wire(m.rows),
-                                 digest=m.digest, seq=self._seq.take(self._cell))
+            wire = dataclasses.replace(m.scaled(self.setup.L, self.setup.T), seq=self._seq.take(self._cell))
             self._gossip_pub.publish(encode_kernel_message(wire))
-            self.gossip_rx['bytes_sent'] += wire_bytes(m.rows.shape[0])
+            self.gossip_rx['bytes_sent'] += wire.nbytes
 
     # ---------------------------------------------------------------- callbacks
     def _on_gossip(self, msg) -> None:
@@ -182,14 +181,12 @@ class AgentNode(Node):
         self.gossip_rx['lost'] += self._loss.observe(neighbourhood_cell(wire.sender_xy, self._cell_size),
                                                      wire.sender_id, wire.seq)
         self.gossip_rx['wire_received'] += 1
-        self.gossip_rx['wire_bytes_received'] += wire_bytes(wire.rows.shape[0])
+        self.gossip_rx['wire_bytes_received'] += wire.nbytes
         self.deliver([self.gossip_from_wire(wire)])
 
-    def gossip_from_wire(self, wire: KernelMessage) -> GossipMessage:
-        """A decoded kernel message (SI) as the core's GossipMessage (scenario units)."""
-        L, T = self.setup.L, self.setup.T
-        return GossipMessage(wire.kind, wire.sender_id, wire.dest_id, (wire.sender_xy[0] / L, wire.sender_xy[1] / L),
-                             wire.stamp / T, self.setup.rows_to_core(wire.rows), wire.digest)
+    def gossip_from_wire(self, wire: KernelMessage) -> KernelMessage:
+        """A decoded kernel message (SI) in the core's units (the scenario's)."""
+        return wire.scaled(1.0 / self.setup.L, 1.0 / self.setup.T)
 
     def deliver(self, messages: list) -> None:
         """Received gossip (core units) → injected faults (drop, delay; :class:`GossipFaults`, also

@@ -41,7 +41,7 @@ from .dynamics import clip_to_workspace, integrator_step, unicycle_step
 from .gossip import VARIANTS, GossipAgent, GossipConfig, InProcessRadio, gossip_round
 from doc_planner.kde import kde, predict_centres
 from doc_planner.obstacles import obstacle_distance
-from .kernel_set import ID, SPEED, STAMP, THETA, X, Y
+from doc_msgs_py.kernels import ID, SPEED, STAMP, THETA, X, Y
 from doc_msgs_py.policies import policy_info
 from .truncation import near_kernel_state
 from doc_planner.kde import TRUNCATION_BANDWIDTHS

@@ -18,7 +18,7 @@ import numpy as np
 
 from .core import step_cores
 from .dynamics import wrap_angle
-from .kernel_set import STAMP
+from doc_msgs_py.kernels import STAMP
 from .swarm_sim import RobotLimits, saturate
 
 

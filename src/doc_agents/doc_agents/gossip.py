@@ -35,68 +35,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .kernel_set import ID, ROW_BYTES, STAMP, X, Y, KernelSet, as_rows, newest_per_id, rows_newer_than
+# The gossip record (message, kinds, row layout) is the contracts' (README "Layout"); BEACON, PUSH, REPLY and
+# BROADCAST are the protocol's names for its kinds and addresses.
+from doc_msgs_py.kernels import BEACON, BROADCAST, ID, KINDS, PUSH, REPLY, STAMP, X, Y, KernelMessage
 
-BEACON, PUSH, REPLY = 0, 1, 2
-KINDS = (BEACON, PUSH, REPLY)
-KIND_NAMES = {BEACON: 'beacon', PUSH: 'push', REPLY: 'reply'}
-BROADCAST = -1
-HEADER_FIELDS = ('kind', 'sender_id', 'dest_id', 'sender_x', 'sender_y', 'stamp', 'digest_count',
-                 'digest_hash')
-HEADER_BYTES = 8 * len(HEADER_FIELDS)   # one float64 per header field
+from .kernel_set import KernelSet, newest_per_id, rows_newer_than
+
 _STATUS = ('ok', 'malformed', 'self', 'out_of_range', 'not_addressed')
 _COUNTER = ('accepted',) + tuple('dropped_' + s for s in _STATUS[1:])
-
-
-@dataclass(frozen=True)
-class GossipMessage:
-    """One gossip message; the node encodes it as header fields + a (n, 6) float64 row block.
-
-    ``sender_xy`` is the sender's position at send time ``stamp``; ``digest`` the sender's
-    :func:`~doc_agents.kernel_set.rows_digest` when it sent the message (after merging, for a reply).
-    """
-    kind: int
-    sender_id: int
-    dest_id: int
-    sender_xy: tuple
-    stamp: float
-    rows: np.ndarray
-    digest: tuple = (0, 0)
-    head: tuple = field(init=False, repr=False, compare=False)   # (kind, sender, dest, x, y, stamp)
-
-    def __post_init__(self):
-        # Normalise types once, at construction (a broadcast is delivered d times): receivers then
-        # only check values. Raises ValueError/TypeError for a message that cannot be represented.
-        set_ = object.__setattr__
-        set_(self, 'kind', int(self.kind))
-        set_(self, 'sender_id', int(self.sender_id))
-        set_(self, 'dest_id', int(self.dest_id))
-        set_(self, 'sender_xy', (float(self.sender_xy[0]), float(self.sender_xy[1])))
-        set_(self, 'stamp', float(self.stamp))
-        set_(self, 'rows', as_rows(self.rows))
-        set_(self, 'digest', (int(self.digest[0]), int(self.digest[1])))
-        # built once: a broadcast reaches d receivers, each reads it in receive()
-        set_(self, 'head', (float(self.kind), float(self.sender_id), float(self.dest_id), *self.sender_xy, self.stamp))
-
-    @property
-    def nbytes(self) -> int:
-        """Wire size: 48 bytes per row plus the 64-byte header."""
-        return HEADER_BYTES + ROW_BYTES * int(np.shape(self.rows)[0])
-
-    def header(self) -> np.ndarray:
-        """The header as float64 values in :data:`HEADER_FIELDS` order."""
-        return np.array([self.kind, self.sender_id, self.dest_id, self.sender_xy[0], self.sender_xy[1],
-                         self.stamp, self.digest[0], self.digest[1]], dtype=float)
-
-    @classmethod
-    def from_header(cls, header, rows) -> 'GossipMessage':
-        """Inverse of :meth:`header` (no validation here: :meth:`GossipAgent.receive` validates)."""
-        h = np.asarray(header, dtype=float)
-        if h.shape != (len(HEADER_FIELDS),):
-            raise ValueError(f'gossip header must have {len(HEADER_FIELDS)} fields, got shape {h.shape}')
-        return cls(kind=int(h[0]), sender_id=int(h[1]), dest_id=int(h[2]), sender_xy=(h[3], h[4]),
-                   stamp=float(h[5]), rows=np.asarray(rows, dtype=float),
-                   digest=(int(h[6]), int(h[7])))
 
 
 def neighbourhood_cell(xy, cell_size: float) -> tuple:
@@ -206,11 +152,11 @@ class GossipAgent:
             self.peers.drop_older_than(now - self.config.max_age)
         own = self.kernels.own_row()
         xy, digest = (float(own[X]), float(own[Y])), self.kernels.digest()
-        out = [GossipMessage(BEACON, self.agent_id, BROADCAST, xy, now, own[None, :], digest)]
+        out = [KernelMessage(BEACON, self.agent_id, BROADCAST, xy, now, own[None, :], digest)]
         partners = self.eligible_partners()
         if partners.size:
             dest = int(self.rng.choice(partners))
-            out.append(GossipMessage(PUSH, self.agent_id, dest, xy, now, self.kernels.rows, digest))
+            out.append(KernelMessage(PUSH, self.agent_id, dest, xy, now, self.kernels.rows, digest))
         self.counters['sent'] += len(out)
         return out
 
@@ -227,9 +173,9 @@ class GossipAgent:
         call. Rows are merged in one batch; replies are computed after the merge, so they also
         carry what the other messages of the batch brought.
         """
-        if isinstance(messages, GossipMessage):
+        if isinstance(messages, KernelMessage):
             messages = [messages]
-        heads = [m.head if isinstance(m, GossipMessage) else None for m in messages]
+        heads = [m.head if isinstance(m, KernelMessage) else None for m in messages]
         table = np.fromiter(itertools.chain.from_iterable(h or self._NO_HEAD for h in heads), float,
                             count=6 * len(heads)).reshape(-1, 6)
         ok = (np.isin(table[:, 0], KINDS) & (table[:, 1] >= 0) & np.isfinite(table[:, 3:]).all(axis=1))
@@ -271,7 +217,7 @@ class GossipAgent:
         for push in pushes:
             missing = rows_newer_than(mine, push.rows)
             if missing.shape[0]:
-                replies.append(GossipMessage(REPLY, self.agent_id, int(push.sender_id), xy, now,
+                replies.append(KernelMessage(REPLY, self.agent_id, int(push.sender_id), xy, now,
                                              missing.copy(), digest))
         self.counters['sent'] += len(replies)
         return replies

@@ -20,7 +20,6 @@ from collections import Counter
 
 import numpy as np
 
-from .kernel_set import ROW_WIDTH
 
 
 class SendSequence:
@@ -112,10 +111,3 @@ class GossipFaults:
             out.append(heapq.heappop(self._held)[2])
         return out
 
-
-WIRE_HEADER_VALUES = 10      # len(doc_msgs_py.codecs.KERNEL_HEADER) (a test keeps them equal; no ROS import here)
-
-
-def wire_bytes(n_rows: int) -> int:
-    """Payload bytes of a kernel message of ``n_rows`` rows: the header + 6 float64 values per row."""
-    return 8 * (WIRE_HEADER_VALUES + ROW_WIDTH * int(n_rows))

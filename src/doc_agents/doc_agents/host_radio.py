@@ -19,10 +19,11 @@ from __future__ import annotations
 
 from doc_msgs_py import topics
 from doc_msgs_py.codecs import DecodeError, decode_kernel_message
+from doc_msgs_py.kernels import BROADCAST
 from doc_msgs_py.runtime import take_pending
 
-from .gossip import BROADCAST, neighbourhood_cell
-from .gossip_rx import LossCounter, wire_bytes
+from .gossip import neighbourhood_cell
+from .gossip_rx import LossCounter
 
 FLUSH_PERIOD_S = 0.01      # wall seconds between hand-overs of queued deliveries
 
@@ -46,7 +47,7 @@ class HostRadio:
         self.overhear = overhear
         self._subscriptions: dict = {}      # cell → subscription
         self._listeners: dict = {}          # cell → {robot_id: agent}
-        self._queued: dict = {}             # robot_id → (agent, [GossipMessage])
+        self._queued: dict = {}             # robot_id → (agent, [KernelMessage])
         self._loss = LossCounter()
         self._agents: dict = {}             # robot_id → agent, every robot that ever listened
         self.reporter = None                # the agent whose stats carry the host's reader counts
@@ -94,7 +95,7 @@ class HostRadio:
         counts['lost'] += self._loss.observe(neighbourhood_cell(wire.sender_xy, self.reporter._cell_size),
                                              wire.sender_id, wire.seq)
         counts['wire_received'] += 1
-        counts['wire_bytes_received'] += wire_bytes(wire.rows.shape[0])
+        counts['wire_bytes_received'] += wire.nbytes
         message = None
         for robot_id in recipients(wire.sender_id, wire.dest_id, listeners, self.overhear):
             agent = listeners[robot_id]

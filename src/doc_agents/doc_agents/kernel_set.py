@@ -1,6 +1,6 @@
 """Kernel set S_i of one agent (dissertation 5.1.1), stored as a numpy array of rows.
 
-A row is ``⟨id, stamp, x, y, θ, v⟩`` (float64, shape (6,)); ``id`` is an integer agent id stored as
+A row is ``⟨id, stamp, x, y, θ, v⟩`` (float64, shape (6,); the layout is doc_msgs_py.kernels'); ``id`` is an integer agent id stored as
 float64 (exact up to 2**53), ``stamp`` the time the position was measured, ``θ``/``v`` the direction
 and magnitude of the agent's inertial velocity at that time (heading and speed for a unicycle without
 currents), used to predict the kernel forward (5.1). With H = c·I and w = 1/N_i for every kernel
@@ -23,28 +23,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-ROW_WIDTH = 6
-ID, STAMP, X, Y, THETA, SPEED = range(ROW_WIDTH)
-ROW_BYTES = 8 * ROW_WIDTH
+from doc_msgs_py.kernels import ID, SPEED, STAMP, THETA, X, Y, as_rows, empty_rows
+
 MAX_ID = 2 ** 31 - 1
 _HASH_MASK = np.uint64(2 ** 53 - 1)     # digest hash fits a float64 exactly (it travels in a header)
-
-
-def empty_rows() -> np.ndarray:
-    """A (0, 6) float64 array."""
-    return np.empty((0, ROW_WIDTH), dtype=float)
-
-
-def as_rows(rows) -> np.ndarray:
-    """``rows`` as a 2-D float64 (n, 6) array; raises ValueError on any other shape."""
-    arr = np.asarray(rows, dtype=float)
-    if arr.ndim == 1 and arr.size == ROW_WIDTH:
-        arr = arr[None, :]
-    if arr.size == 0:
-        return empty_rows()
-    if arr.ndim != 2 or arr.shape[1] != ROW_WIDTH:
-        raise ValueError(f'kernel rows must have shape (n, {ROW_WIDTH}), got {arr.shape}')
-    return arr
 
 
 def valid_row_mask(rows: np.ndarray) -> np.ndarray:

@@ -68,20 +68,6 @@ class SwarmSetup:
         return self._plans[key]
 
     # SI (wire) ↔ scenario units (core) for kernel rows ⟨id, stamp, x, y, θ, v⟩
-    def rows_to_core(self, rows: np.ndarray) -> np.ndarray:
-        out = np.array(rows, dtype=float)
-        out[:, 1] /= self.T
-        out[:, 2:4] /= self.L
-        out[:, 5] *= self.T / self.L
-        return out
-
-    def rows_to_wire(self, rows: np.ndarray) -> np.ndarray:
-        out = np.array(rows, dtype=float)
-        out[:, 1] *= self.T
-        out[:, 2:4] *= self.L
-        out[:, 5] *= self.L / self.T
-        return out
-
 
 def baseline_goal(scenario: Scenario, policy: str, goal_density=None):
     """Goal description (scenario units) for the goal-sample policies (sgd, assignment, navfn:

@@ -16,7 +16,7 @@ import numpy as np
 
 from doc_planner.kde import near_kernels, predict_centres
 
-from .kernel_set import SPEED, STAMP, THETA, X, Y
+from doc_msgs_py.kernels import SPEED, STAMP, THETA, X, Y
 
 
 def tick_reach(config, kernels, mask, dt: float) -> float:

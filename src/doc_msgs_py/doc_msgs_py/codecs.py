@@ -12,7 +12,8 @@ Wire formats (std_msgs/Float64MultiArray keeps ``data[:layout.data_offset]`` as 
 * plan velocity — dims ``interval, component, y, x`` (sizes K, 2, ny, nx); the plan's header
   (same grid, times and plan_version as the density plan it belongs to); data the planner's control
   u*(x, t) in m/s (components x, y; currents excluded) on interval [t_k, t_{k+1}) at the cell centres.
-* kernel message (gossip) — dims ``kernel, field`` (sizes n, 6); header
+* kernel message (gossip; the record is :class:`doc_msgs_py.kernels.KernelMessage`) — dims ``kernel,
+  field`` (sizes n, 6); header
   ``[format=1, kind, sender_id, dest_id, sender_x, sender_y, stamp, digest_count, digest_hash, seq]``;
   rows ⟨id, stamp, x, y, θ, v⟩ (–, s, m, m, rad, m/s). kind 0 beacon, 1 push, 2 reply; dest_id −1 =
   broadcast; the digest (number of kernels the sender holds, 53-bit hash of their ids and stamps)
@@ -36,14 +37,12 @@ from nav_msgs.msg import OccupancyGrid, Odometry
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
+from doc_msgs_py.kernels import KERNEL_FIELDS, KERNEL_HEADER, KINDS, KernelMessage
+
 FORMAT_VERSION = 1.0
 PLAN_HEADER = ('format', 'plan_version', 'planner_id', 'x_min', 'x_max', 'y_min', 'y_max')
 MAX_PLANNER_ID = 2 ** 53
-KERNEL_HEADER = ('format', 'kind', 'sender_id', 'dest_id', 'sender_x', 'sender_y', 'stamp', 'digest_count',
-                 'digest_hash', 'seq')
 MAX_DIGEST_HASH = 2 ** 53
-KERNEL_FIELDS = ('id', 'stamp', 'x', 'y', 'theta', 'v')
-KIND_BEACON, KIND_PUSH, KIND_REPLY = 0, 1, 2
 MAX_GRID_CELLS_PER_AXIS = 4096
 MAX_PLAN_FRAMES = 100_000
 MAX_PLAN_VALUES = 50_000_000
@@ -297,20 +296,6 @@ def encode_plan_frame_grid(plan: DensityPlan, k: int, stamp: float = 0.0) -> Occ
 
 # ---------------------------------------------------------------- kernel messages (gossip)
 
-@dataclass(frozen=True)
-class KernelMessage:
-    """One gossip transmission: who sent it, from where, to whom, and the kernel rows."""
-
-    kind: int
-    sender_id: int
-    dest_id: int
-    sender_xy: tuple
-    stamp: float
-    rows: np.ndarray          # (n, 6): id, stamp, x, y, θ, v
-    digest: tuple = (0, 0)    # (count, hash) of the sender's kernel set
-    seq: int = 0              # the sender's message number on this topic (gaps: messages lost)
-
-
 def encode_kernel_message(message: KernelMessage) -> Float64MultiArray:
     rows = np.asarray(message.rows, dtype=float).reshape(-1, len(KERNEL_FIELDS))
     header = [FORMAT_VERSION, float(message.kind), float(message.sender_id), float(message.dest_id),
@@ -343,7 +328,7 @@ def decode_kernel_message(msg: Float64MultiArray) -> KernelMessage:
     if header[0] != FORMAT_VERSION:
         raise FieldError(f'kernel message: unsupported format {header[0]!r}')
     kind, sender, dest = header[1], header[2], header[3]
-    if kind not in (KIND_BEACON, KIND_PUSH, KIND_REPLY):
+    if kind not in KINDS:
         raise FieldError(f'kernel message: unknown kind {kind!r}')
     if not _is_integral([sender, dest]) or sender < 0 or dest < -1:
         raise FieldError(f'kernel message: bad sender/dest ids {sender!r}/{dest!r}')
