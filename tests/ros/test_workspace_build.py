@@ -10,7 +10,7 @@ from doc_swarm.procs import resolve_executable, ros2_run_command
 ROOT = Path(__file__).resolve().parents[2]
 EXECUTABLES = {
     'doc_planner': ['planner'],
-    'doc_agents': ['agent', 'agent_host', 'sim_clock'],
+    'doc_agents': ['agent', 'agent_host', 'sim_clock', 'swarm_sim'],
     'doc_swarm': ['monitor', 'doc-swarm'],
 }
 
