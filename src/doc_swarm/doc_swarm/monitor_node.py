@@ -23,7 +23,7 @@ publisher is warned about by name; with ``planner_id`` set, only plans stamped w
 Tick t is scored once every live robot reported it; a robot is lost when its newest state lags
 the clock by two ticks (the sim_clock could only have advanced without it) or when it has not
 reported the tick being scored within sim.stale_timeout wall seconds (the sim_clock may be waiting
-for this monitor's score). Publishes /doc/score every tick; at the horizon writes the report and
+for this monitor's score) — the rules are :class:`doc_swarm.score_gate.ScoreGate`, unit-tested. Publishes /doc/score every tick; at the horizon writes the report and
 publishes a last score whose message is 'final'.
 """
 from __future__ import annotations
@@ -44,7 +44,8 @@ from doc_msgs_py.timeouts import START_TIMEOUT_S
 from doc_msgs_py.codecs import (DecodeError, DensityEstimate, KeyValueReport, decode_agent_state, decode_plan,
                                 decode_report, encode_density_estimate, encode_report)
 
-LOST_AFTER_TICKS = 2
+from doc_swarm.score_gate import ScoreGate
+
 STATES_KEPT = 16
 
 
@@ -66,7 +67,8 @@ class MonitorNode(Node):
         self.tick_s = self.scenario.time.tick
         self.horizon = self.scenario.time.horizon
         self.states: dict = {}            # topic → deque of AgentState
-        self.lost: set = set()
+        self.gate = ScoreGate(self.tick_s, self.get_parameter('expected_agents').value,
+                              self.get_parameter('roster_timeout').value, self.scenario.sim.stale_timeout)
         self.roster: list = []            # robots in order of first appearance (columns of the history)
         self.pending: list = []           # clock times not yet scored
         self.scored_until = -np.inf
@@ -82,8 +84,6 @@ class MonitorNode(Node):
         self.clock = GuardedClock.for_scenario(self, self.scenario)
         self.agent_stats: dict = {}
         self.started_wall = None
-        self.first_clock = None           # wall time of the first /clock message
-        self.waiting_since = None         # (pending tick, wall time it became the one waited on)
         self.done = False
         self._score_pub = self.create_publisher(topics.SCORE.msg_type, topics.SCORE.name, topics.SCORE.qos)
         self._estimate_pub = self.create_publisher(topics.ESTIMATE.msg_type, topics.ESTIMATE.name,
@@ -140,7 +140,7 @@ class MonitorNode(Node):
             return
         self.counts['states'] += 1
         self.states.setdefault(key, deque(maxlen=STATES_KEPT)).append(state)
-        self.lost.discard(key)
+        self.gate.heard(key, state.stamp)
         self._score_ready()
 
     def _on_plan(self, msg) -> None:
@@ -185,8 +185,7 @@ class MonitorNode(Node):
         t = self.clock.accept(msg)        # None: not the run's next tick (counted, warned)
         if t is None:
             return
-        if self.first_clock is None:
-            self.first_clock = time.monotonic()
+        self.gate.clock_seen(time.monotonic())
         if t > self.latest_clock or (t == 0.0 and not self.pending and self.scored_until < 0):
             self.latest_clock = max(t, self.latest_clock)
             if t > self.scored_until and t not in self.pending:
@@ -200,30 +199,23 @@ class MonitorNode(Node):
                 return state
         return None
 
-    def _waiting_for_roster(self) -> bool:
-        """Before the first score, wait (at most roster_timeout s) until every expected robot is heard."""
-        if self.scored_until >= 0 or len(self.states) >= self.get_parameter('expected_agents').value:
-            return False
-        return self.first_clock is None or \
-            time.monotonic() - self.first_clock < self.get_parameter('roster_timeout').value
+    def _has_state_at(self, key, t) -> bool:
+        return self._state_at(key, t) is not None
 
     def _score_ready(self) -> None:
+        """Score every pending tick the rules allow (:class:`doc_swarm.score_gate.ScoreGate`)."""
+        gate = self.gate
         while self.pending and not self.done:
-            if self._waiting_for_roster():
+            if gate.waiting_for_roster(self.scored_until >= 0, time.monotonic()):
                 return
             t = self.pending[0]
-            for key, history in self.states.items():
-                # The clock could only move two ticks past t without this robot's report of t if the
-                # sim_clock stopped waiting for it.
-                if history[-1].stamp < t - 1e-6 and self.latest_clock >= t + LOST_AFTER_TICKS * self.tick_s - 1e-6:
-                    if key not in self.lost:
-                        self.get_logger().warn(f'{key} lost (last state at t = {history[-1].stamp:g} s)')
-                    self.lost.add(key)
-            live = [k for k in self.states if k not in self.lost]
-            if not live or any(self._state_at(k, t) is None and self.states[k][-1].stamp < t for k in live):
+            for key in gate.lose_behind_clock(t, self.latest_clock):
+                self.get_logger().warn(f'{key} lost (last state at t = {gate.newest[key]:g} s)')
+            if not gate.ready(t, self._has_state_at):
                 return
-            self.roster.extend(k for k in sorted(live) if k not in self.roster)
-            self._score(t, [None if k in self.lost else (self._state_at(k, t) or self.states[k][-1])
+            live = gate.live()
+            self.roster.extend(k for k in live if k not in self.roster)
+            self._score(t, [None if k in gate.lost else (self._state_at(k, t) or self.states[k][-1])
                             for k in self.roster])
             self.pending.pop(0)
             self.scored_until = t
@@ -239,7 +231,7 @@ class MonitorNode(Node):
         out = self.scorer.tick(t, xy, velocity)
         if self._estimate_pub is not None:
             self._publish_estimate(t, xy)
-        out.update(agents_lost=float(len(self.lost)), states_malformed=float(self.counts['states_malformed']))
+        out.update(agents_lost=float(len(self.gate.lost)), states_malformed=float(self.counts['states_malformed']))
         final = t >= self.horizon - 1e-6
         if final:
             self._finish(out)
@@ -255,24 +247,16 @@ class MonitorNode(Node):
         p, _ = sc.density(xy[heard] / sc.L)
         x_min, x_max, y_min, y_max = s.workspace
         self._estimate_pub.publish(encode_density_estimate(DensityEstimate(
-            t, x_min, x_max, y_min, y_max, p / sc.L ** 2, int(heard.sum()), len(self.lost))))
+            t, x_min, x_max, y_min, y_max, p / sc.L ** 2, int(heard.sum()), len(self.gate.lost))))
 
     def _stale_check(self) -> None:
-        """A robot that has not reported the tick being scored within sim.stale_timeout wall seconds
-        is lost (the sim_clock's rule; needed when the clock waits for this monitor, and at the horizon)."""
+        """Robots silent for sim.stale_timeout wall s on the tick being scored are lost (ScoreGate)."""
         self._score_ready()           # also ends the wait for the roster once it times out
-        if self.done or not self.pending:
-            self.waiting_since = None
-            return
-        now = time.monotonic()
-        if self.waiting_since is None or self.waiting_since[0] != self.pending[0]:
-            self.waiting_since = (self.pending[0], now)
-        elif now - self.waiting_since[1] > self.scenario.sim.stale_timeout:
-            t = self.pending[0]
-            for key, history in self.states.items():
-                if self._state_at(key, t) is None and history[-1].stamp < t - 1e-6 and key not in self.lost:
-                    self.get_logger().warn(f'{key} lost (no state for t = {t:g} s within the stale timeout)')
-                    self.lost.add(key)
+        waited_on = self.pending[0] if self.pending and not self.done else None
+        gone = self.gate.lose_stale(waited_on, self._has_state_at, time.monotonic())
+        for key in gone:
+            self.get_logger().warn(f'{key} lost (no state for t = {waited_on:g} s within the stale timeout)')
+        if gone:
             self._score_ready()
 
     def rejections(self) -> tuple:
@@ -312,8 +296,8 @@ class MonitorNode(Node):
             'units': {'length': s.units.length_name, 'time': s.units.time_name},
             **scores,
             # lost: stopped reporting; never heard: started by the launcher but no state ever arrived
-            'agents_lost': len(self.lost) + never_heard, 'agents_never_heard': never_heard,
-            'agents_lost_names': sorted(self.lost), 'messages': messages,
+            'agents_lost': len(self.gate.lost) + never_heard, 'agents_never_heard': never_heard,
+            'agents_lost_names': sorted(self.gate.lost), 'messages': messages,
             'kernels_known_min': min(known) if known else None,
         }
         out_dir = self.get_parameter('out_dir').value
@@ -323,7 +307,7 @@ class MonitorNode(Node):
             np.savez_compressed(out / 'trajectory.npz', t=np.array(sc.history_t),
                                 positions=_stack_ragged(sc.history_xy))
             (out / 'report.json').write_text(json.dumps(report, indent=2, sort_keys=True, default=float) + '\n')
-        self.get_logger().info(f'final: J = {J:.6g}, detections {detected}/{total}, lost {len(self.lost)}')
+        self.get_logger().info(f'final: J = {J:.6g}, detections {detected}/{total}, lost {len(self.gate.lost)}')
         last.update(cost_J=J, track_detections=float(detected), track_targets=float(total))
 
 
