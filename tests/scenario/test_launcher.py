@@ -111,7 +111,10 @@ def test_sigint_stops_every_node_and_exits_130(tmp_path, inherited):
     """SIGINT to the launcher mid-run (what Ctrl-C sends): one line on stderr, no traceback, exit 130,
     and no node left running — also when the launcher starts with SIGINT ignored, as a background
     job of a script does (that case once ended in rclpy's ExternalShutdownException traceback)."""
-    scenario = write_scenario(tmp_path, **{'agents.count': 4, 'time.horizon': 200.0})
+    # A long horizon (the run must still be going when SIGINT comes) planned coarsely: 20 frames,
+    # 10 iterations, so planning takes seconds, not minutes, beside the agents starting up.
+    scenario = write_scenario(tmp_path, **{'agents.count': 4, 'time.horizon': 200.0, 'time.plan_dt': 10.0,
+                                           'planner.max_iter': 10})
     out = tmp_path / 'run'
     launcher = subprocess.Popen(doc_swarm('run', str(scenario), '--out', str(out), '--domain-id', str(DOMAIN_ID)),
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,

@@ -59,7 +59,11 @@ def hosted_nodes() -> list:
     if variant not in VARIANTS:
         raise SystemExit(f'agent_host: gossip_variant must be one of {tuple(VARIANTS)}, got {variant!r}')
     radio = HostRadio(host, overhear=VARIANTS[variant]['overhear'])
-    agents = [AgentNode(robot_id=i, own_clock=False, radio=radio) for i in range(first, first + count)]
+    # No parameter services per hosted robot (their parameters come from this command line): each rclpy
+    # node brings 6 services, i.e. 12 DDS endpoints to discover — 200 nodes took 6.5 s CPU with them and
+    # 0.7 s without (README "Benchmarks"). `ros2 param` works on /agent_host, not on /robot_<i>/agent.
+    agents = [AgentNode(robot_id=i, own_clock=False, radio=radio, start_parameter_services=False)
+              for i in range(first, first + count)]
     # One clock authority per host; its first robot reports the rejections (counted once per host).
     clock = GuardedClock.for_scenario(host, agents[0].setup.scenario)
     agents[0].clock = clock
