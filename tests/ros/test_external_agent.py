@@ -49,8 +49,10 @@ def test_remapped_external_agent_commands_from_odometry_and_stops_on_stale_odome
                                  lambda m: stats.update(codecs.decode_report(m).values), topics.AGENT_STATS.qos)
     clock = ros_node.create_publisher(topics.CLOCK.msg_type, topics.CLOCK.name, topics.CLOCK.qos)
     odom = ros_node.create_publisher(topics.ODOM.msg_type, '/tb3_0/odom', topics.ODOM.qos)
-    assert spin_until(ros_node, lambda: states and odom.get_subscription_count() and
-                      clock.get_subscription_count(), timeout=60), 'the agent never came up'
+    # Discovery, not a first state: the agent publishes its start state once, maybe before we match it.
+    assert spin_until(ros_node, lambda: ros_node.count_publishers('/robot_0/state') >= 1 and
+                      odom.get_subscription_count() and clock.get_subscription_count(), timeout=60), \
+        'the agent never came up'
 
     # t = 0: the robot is at (3 km, 2 km) heading +y; the goal mass is north-east
     pose = (3000.0, 2000.0, math.pi / 2)
