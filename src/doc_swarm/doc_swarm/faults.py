@@ -25,6 +25,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import subprocess
 import sys
 import time
 from dataclasses import dataclass, field
@@ -247,6 +248,7 @@ def _kill_group(proc) -> None:
         os.killpg(proc.popen.pid, signal.SIGKILL)
     except ProcessLookupError:
         pass
-    deadline = time.monotonic() + 5.0
-    while proc.popen.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.02)
+    try:
+        proc.popen.wait(timeout=5.0)     # reap it: the process's own exit, not a polling loop
+    except subprocess.TimeoutExpired:
+        pass
