@@ -6,7 +6,9 @@ import signal
 import subprocess
 import time
 
+import numpy as np
 import pytest
+import yaml
 
 from doc_swarm import graph
 from tests.conftest import DOMAIN_ID, processes_referring_to, write_scenario
@@ -52,7 +54,12 @@ def test_external_dynamics_match_embedded_on_the_same_seed(tmp_path):
     finally:
         out = _finish(external)
     assert external.returncode == 0, out[-3000:]
-    assert 'linear' in cmd['message'] and 'map' in odom['message']
+    # decoded by robot_io, as the agent and the swarm_sim read them (SI)
+    spec = yaml.safe_load(scenario.read_text())
+    top_speed = spec['agents']['speed'] / 3.6                      # km/h -> m/s
+    (x0, x1), (y0, y1) = (np.array(spec['workspace'][k]) * 1e3 for k in 'xy')
+    assert set(cmd) == {'forward', 'left', 'turn'} and abs(cmd['forward']) <= top_speed + 1e-9, cmd
+    assert odom['frame'] == 'map' and x0 <= odom['x'] <= x1 and y0 <= odom['y'] <= y1, odom
     a = json.loads((tmp_path / 'embedded' / 'report.json').read_text())
     b = json.loads((ext_out / 'report.json').read_text())
     assert b['kl_goal_initial'] == pytest.approx(a['kl_goal_initial'], rel=1e-9)   # the same seeded poses

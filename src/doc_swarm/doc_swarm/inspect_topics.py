@@ -13,6 +13,7 @@ import numpy as np
 import rclpy
 from rclpy.qos import QoSProfile
 
+from doc_agents import robot_io
 from doc_msgs_py import codecs, topics
 
 GRAPH_QUIET_S = 1.5    # s without a change in the topic set
@@ -47,6 +48,13 @@ def summarize(spec, msg) -> dict:
     if spec is topics.PLAN_CURRENT:
         return {'width': msg.info.width, 'height': msg.info.height, 'resolution': msg.info.resolution,
                 'stamp': codecs.time_to_seconds(msg.header.stamp)}
+    if spec is topics.ODOM:
+        # any frame: echo shows what a robot publishes; the agent's own frame check is its parameter
+        return robot_io.decode_odometry(msg, frame=msg.header.frame_id).__dict__ | {'frame': msg.header.frame_id}
+    if spec is topics.CMD_VEL:
+        return dict(zip(('forward', 'left', 'turn'), robot_io.decode_twist(msg)))
+    if spec is topics.MARKERS:
+        return {'markers': len(msg.markers), 'namespaces': sorted({m.ns for m in msg.markers})}
     return {'message': str(msg)}
 
 
