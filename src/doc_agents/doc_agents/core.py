@@ -407,7 +407,10 @@ class AgentCore:
         step_cores([self], t, dt)
         return self.pose
 
-    def _adopt(self, pose, velocity, stamp: float) -> None:
+    def adopt_state(self, pose, velocity, stamp: float) -> None:
+        """Pose (x, y, θ) and inertial velocity (vx, vy), scenario units, set from outside this core —
+        a vectorised step over many cores, or a robot's measured odometry — and the own kernel row
+        restamped ``stamp``."""
         self._pose, self._velocity = np.array(pose, dtype=float), np.array(velocity, dtype=float)
         self._store_own(stamp)
 
@@ -490,4 +493,4 @@ def step_cores(cores: list, t: float, dt: float, rng=None) -> None:
     world = Surroundings(first.plan, first.obstacles, first.drift, first.smoothed_plan, first.support, navigation)
     state = advance(first.config, state, t, dt, world, first.rng if rng is None else rng)
     for i, c in enumerate(cores):
-        c._adopt(state.poses[i], state.velocity[i], t + dt)
+        c.adopt_state(state.poses[i], state.velocity[i], t + dt)

@@ -34,7 +34,7 @@ def make_external(core, period: float) -> None:
 def adopt_odometry(core, pose, velocity, stamp: float) -> None:
     """The core's pose (x, y, θ) and inertial velocity (vx, vy), scenario units, become the measured
     ones, and so does its own kernel row (stamped ``stamp``)."""
-    core._adopt(np.asarray(pose, dtype=float), np.asarray(velocity, dtype=float), float(stamp))
+    core.adopt_state(np.asarray(pose, dtype=float), np.asarray(velocity, dtype=float), float(stamp))
 
 
 def limits_of(config) -> RobotLimits:
@@ -57,7 +57,7 @@ def compute_commands(cores: list, t: float, period: float) -> np.ndarray:
     after = np.array([c.pose for c in cores])
     applied = np.array([c.velocity for c in cores])
     for c, (pose, velocity, stamp) in zip(cores, saved):
-        c._adopt(pose, velocity, stamp)
+        c.adopt_state(pose, velocity, stamp)
     theta = np.array([pose[2] for pose, _, _ in saved])
     config = cores[0].config
     out = np.zeros((len(cores), 3))
