@@ -40,7 +40,7 @@ from .control import (DEFAULT_W_A, DEFAULT_W_R, SGD_W_A, SGD_W_B, attractive_pot
 from .dynamics import clip_to_workspace, integrator_step, unicycle_step
 from .gossip import VARIANTS, GossipAgent, GossipConfig, InProcessRadio, gossip_round
 from doc_planner.kde import kde, predict_centres
-from doc_planner.obstacles import obstacle_distance
+from doc_planner.obstacles import ObstacleSet, obstacle_distance
 from doc_msgs_py.kernels import ID, SPEED, STAMP, THETA, X, Y
 from doc_msgs_py.policies import policy_info
 from .truncation import near_kernel_state
@@ -337,7 +337,7 @@ class AgentCore:
             raise ValueError(f'a moving agent with policy {config.policy!r} needs a goal')
         self.robot_id = int(robot_id)
         self.config = config
-        self.obstacles = tuple(obstacles)
+        self.obstacles = ObstacleSet(obstacles)     # packed once: distances at every substep
         self.goal = None if goal is None else np.asarray(goal, dtype=float).reshape(2)
         if behaviour(config.policy).needs_navigation and moving and navigation is None:
             raise ValueError(f'policy {config.policy!r} needs the navigation field of its goal')

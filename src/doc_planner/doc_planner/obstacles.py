@@ -8,57 +8,89 @@ from __future__ import annotations
 
 import numpy as np
 
-from doc_msgs_py.geometry import inside_polygon
+from doc_msgs_py.geometry import inside_polygons
 
 
-def _polygon_signed_distance(points: np.ndarray, vertices: np.ndarray):
-    """Signed distance (negative inside) and its gradient from ``points`` (N, 2) to one polygon."""
-    a = vertices
-    b = np.roll(vertices, -1, axis=0)
-    ab = b - a                                            # (M, 2) edges
-    ap = points[:, None, :] - a[None, :, :]               # (N, M, 2)
-    t = np.clip(np.einsum('nmk,mk->nm', ap, ab) / np.einsum('mk,mk->m', ab, ab), 0.0, 1.0)
-    nearest = a[None] + t[..., None] * ab[None]           # nearest point on each edge
-    diff = points[:, None, :] - nearest
-    dist = np.linalg.norm(diff, axis=2)
-    k = np.argmin(dist, axis=1)
-    rows = np.arange(points.shape[0])
-    d = dist[rows, k]
-    direction = diff[rows, k] / np.maximum(d, 1e-300)[:, None]
-    inside = inside_polygon(points, vertices)
-    sign = np.where(inside, -1.0, 1.0)
+class ObstacleSet(tuple):
+    """The scenario's obstacles (a tuple of them, iterated and tested for emptiness as one) with
+    their geometry packed once: every polygon's edges in one array, every circle in another, so
+    :func:`obstacle_distance` handles the whole set in a few vectorised operations instead of a
+    dozen per obstacle — it is evaluated at every control substep (README "Scale")."""
+
+    def __new__(cls, obstacles=()):
+        if isinstance(obstacles, ObstacleSet):
+            return obstacles
+        self = super().__new__(cls, obstacles)
+        polygons = [np.asarray(o.points, float) for o in self if not hasattr(o, 'radius')]
+        is_circle = np.array([hasattr(o, 'radius') for o in self], bool)
+        # column of each obstacle, in scenario order, in [circle distances | polygon distances]
+        self.columns = np.where(is_circle, np.cumsum(is_circle) - 1, is_circle.sum() + np.cumsum(~is_circle) - 1)
+        self.edge_start = np.cumsum([0] + [len(v) for v in polygons[:-1]]).astype(int)[:len(polygons)]
+        self.a = np.concatenate(polygons) if polygons else np.zeros((0, 2))
+        self.b = np.concatenate([np.roll(v, -1, axis=0) for v in polygons]) if polygons else np.zeros((0, 2))
+        self.ab = self.b - self.a                                            # (E, 2) edges
+        self.ab2 = np.einsum('mk,mk->m', self.ab, self.ab)
+        self.edge_polygon = np.repeat(np.arange(len(polygons)), [len(v) for v in polygons])
+        self.centers = np.array([o.center for o in self if hasattr(o, 'radius')], float).reshape(-1, 2)
+        self.radii = np.array([o.radius for o in self if hasattr(o, 'radius')], float)
+        return self
+
+
+def _polygons_signed_distance(points: np.ndarray, obstacles: ObstacleSet):
+    """Signed distance (negative inside) (N, P) and its gradient (N, P, 2) from ``points`` (N, 2) to
+    each of the set's P polygons: the nearest point on the polygon's edges, the sign by the even–odd
+    rule (:func:`doc_msgs_py.geometry.inside_polygons`)."""
+    a, ab = obstacles.a, obstacles.ab
+    ap = points[:, None, :] - a[None, :, :]                                  # (N, E, 2)
+    t = np.clip(np.einsum('nmk,mk->nm', ap, ab) / obstacles.ab2, 0.0, 1.0)
+    diff = points[:, None, :] - (a[None] + t[..., None] * ab[None])          # from the nearest point on each edge
+    dist = np.sqrt(np.einsum('nmk,nmk->nm', diff, diff))
+    start = obstacles.edge_start
+    nearest = np.minimum.reduceat(dist, start, axis=1)                      # (N, P)
+    # the first edge of each polygon at its minimum (argmin's tie rule)
+    at_min = dist == nearest[:, obstacles.edge_polygon]
+    edge_index = np.where(at_min, np.arange(dist.shape[1]), dist.shape[1])
+    k = np.minimum.reduceat(edge_index, start, axis=1)                      # (N, P) edge indices
+    rows = np.arange(points.shape[0])[:, None]
+    direction = diff[rows, k] / np.maximum(nearest, 1e-300)[..., None]
+    sign = np.where(inside_polygons(points, a, obstacles.b, start), -1.0, 1.0)
     # Inside, the nearest boundary point lies outward, opposite to diff: the gradient of the
     # signed distance always points away from the obstacle.
-    return sign * d, sign[:, None] * direction
+    return sign * nearest, sign[..., None] * direction
 
 
-def _circle_signed_distance(points: np.ndarray, center: np.ndarray, radius: float):
-    diff = points - center[None, :]
-    r = np.linalg.norm(diff, axis=1)
-    direction = diff / np.maximum(r, 1e-300)[:, None]
+def _circles_signed_distance(points: np.ndarray, centers: np.ndarray, radii: np.ndarray):
+    """(N, C) signed distances to C circles and (N, C, 2) unit vectors away from their centres."""
+    diff = points[:, None, :] - centers[None]
+    r = np.sqrt(np.einsum('nck,nck->nc', diff, diff))
+    direction = diff / np.maximum(r, 1e-300)[..., None]
     direction[r == 0.0] = (1.0, 0.0)
-    return r - radius, direction
+    return r - radii, direction
 
 
 def obstacle_distance(points, obstacles):
     """Signed Euclidean distance ρ(x) to the nearest obstacle (5.4) and ∇ρ.
 
-    ``points``: (N, 2). Returns ``(rho, grad)`` with rho (N,) — positive outside every obstacle,
-    negative inside one (minus the depth), ``+inf`` when there are no obstacles — and grad (N, 2),
-    the unit vector pointing away from the nearest obstacle (zero without obstacles).
+    ``points``: (N, 2); ``obstacles``: a sequence of obstacles or, packed once for repeated calls,
+    an :class:`ObstacleSet`. Returns ``(rho, grad)`` with rho (N,) — positive outside every
+    obstacle, negative inside one (minus the depth), ``+inf`` when there are no obstacles — and grad
+    (N, 2), the unit vector pointing away from the nearest obstacle (zero without obstacles). Ties
+    go to the obstacle listed first.
     """
     pts = np.atleast_2d(np.asarray(points, dtype=float))
-    rho = np.full(pts.shape[0], np.inf)
-    grad = np.zeros_like(pts)
-    for obstacle in obstacles:
-        if hasattr(obstacle, 'radius'):
-            d, g = _circle_signed_distance(pts, np.asarray(obstacle.center, float), float(obstacle.radius))
-        else:
-            d, g = _polygon_signed_distance(pts, np.asarray(obstacle.points, float))
-        closer = d < rho
-        rho[closer] = d[closer]
-        grad[closer] = g[closer]
-    return rho, grad
+    obstacles = ObstacleSet(obstacles)
+    if not obstacles:
+        return np.full(pts.shape[0], np.inf), np.zeros_like(pts)
+    parts = []
+    if len(obstacles.radii):
+        parts.append(_circles_signed_distance(pts, obstacles.centers, obstacles.radii))
+    if len(obstacles.edge_start):
+        parts.append(_polygons_signed_distance(pts, obstacles))
+    d = np.concatenate([p[0] for p in parts], axis=1)[:, obstacles.columns]      # scenario order
+    g = np.concatenate([p[1] for p in parts], axis=1)[:, obstacles.columns]
+    k = np.argmin(d, axis=1)                                                     # the first nearest
+    rows = np.arange(pts.shape[0])
+    return d[rows, k], g[rows, k]
 
 
 def inside_obstacles(points, obstacles) -> np.ndarray:
