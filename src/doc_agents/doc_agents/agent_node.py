@@ -40,7 +40,7 @@ from doc_msgs_py.policies import policy_info
 from doc_msgs_py.runtime import GuardedClock, spin_nodes, take_pending
 from doc_msgs_py.codecs import (AgentState, DecodeError, KeyValueReport,
                                 decode_kernel_message, decode_plan, decode_plan_velocity, encode_agent_state,
-                                encode_kernel_message, encode_report)
+                                encode_kernel_message, encode_report, from_other_planner)
 
 from .dynamics import wrap_angle
 from .external_agent import ExternalRunner, make_drive
@@ -237,7 +237,7 @@ class AgentNode(Node):
     def _foreign(self, message, kind: str) -> bool:
         """A plan (or its velocity) from another planner than the run's (README "Whose plan")."""
         expected = self.get_parameter('planner_id').value
-        if not expected or message.planner_id == expected:
+        if not from_other_planner(message, expected):
             return False
         self.rejected[(kind, 'foreign_planner')] += 1
         self.get_logger().warn(f"rejected {kind.replace('_', ' ')} v{message.version} of planner_id "

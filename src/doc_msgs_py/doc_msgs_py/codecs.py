@@ -234,6 +234,12 @@ def decode_plan(msg: Float64MultiArray) -> DensityPlan:
     return plan
 
 
+def from_other_planner(message, run_planner_id: int) -> bool:
+    """Is this plan (or plan velocity) foreign? With the run's ``planner_id`` set (non-zero), one
+    carrying another id is rejected whatever its version (README "Whose plan")."""
+    return bool(run_planner_id) and message.planner_id != run_planner_id
+
+
 @dataclass(frozen=True)
 class PlanVelocity:
     """The planner's control u*(x, t) of plan ``version``: ``velocity`` (K, 2, ny, nx) in m/s on

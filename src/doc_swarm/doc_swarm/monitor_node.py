@@ -42,7 +42,7 @@ from doc_msgs_py.roster import Roster
 from doc_msgs_py.runtime import GuardedClock, publisher_names, spin_nodes
 from doc_msgs_py.timeouts import START_TIMEOUT_S
 from doc_msgs_py.codecs import (DecodeError, DensityEstimate, KeyValueReport, decode_agent_state, decode_plan,
-                                decode_report, encode_density_estimate, encode_report)
+                                decode_report, encode_density_estimate, encode_report, from_other_planner)
 
 from doc_swarm.score_gate import ScoreGate
 
@@ -104,6 +104,17 @@ class MonitorNode(Node):
         self.rejected[key] = self.rejected.get(key, 0) + 1
         return self.rejected[key]
 
+    def _decoded(self, decode, msg, topic: str, counter: str, what: str):
+        """``decode(msg)``, or None after counting (``counts[counter]``, rejected ``topic``.malformed)
+        and logging a malformed message."""
+        try:
+            return decode(msg)
+        except DecodeError as exc:
+            self.counts[counter] += 1
+            self._reject(topic, 'malformed')
+            self.get_logger().warn(f'rejected {what}: {exc}', throttle_duration_sec=2.0)
+            return None
+
     def _discover(self) -> None:
         self._warn_plan_publishers()
         for name in topics.AGENT_STATE.new_topics(self, self._subscribed):
@@ -124,12 +135,8 @@ class MonitorNode(Node):
         self._plan_publishers |= set(names)
 
     def _on_state(self, key, msg) -> None:
-        try:
-            state = decode_agent_state(msg)
-        except DecodeError as exc:
-            self.counts['states_malformed'] += 1
-            self._reject('state', 'malformed')
-            self.get_logger().warn(f'{key}: rejected state: {exc}', throttle_duration_sec=2.0)
+        state = self._decoded(decode_agent_state, msg, 'state', 'states_malformed', f'{key}: state')
+        if state is None:
             return
         guard = self.clock.guard
         if state.stamp < 0 or state.stamp > min(guard.now + guard.max_step_ticks * self.tick_s,
@@ -144,15 +151,11 @@ class MonitorNode(Node):
         self._score_ready()
 
     def _on_plan(self, msg) -> None:
-        try:
-            plan = decode_plan(msg)
-        except DecodeError as exc:
-            self.counts['plans_malformed'] += 1
-            self._reject('plan', 'malformed')
-            self.get_logger().error(f'rejected plan: {exc}', throttle_duration_sec=2.0)
+        plan = self._decoded(decode_plan, msg, 'plan', 'plans_malformed', 'plan')
+        if plan is None:
             return
         expected = self.get_parameter('planner_id').value
-        if expected and plan.planner_id != expected:
+        if from_other_planner(plan, expected):
             n = self._reject('plan', 'foreign_planner')
             self.get_logger().warn(f'rejected plan v{plan.version} of planner_id {plan.planner_id} (this run\'s is '
                                    f'{expected}; {n} so far)', throttle_duration_sec=2.0)
@@ -167,11 +170,8 @@ class MonitorNode(Node):
                                                          plan.density * sc.L ** 2, version=plan.version)
 
     def _on_stats(self, msg) -> None:
-        try:
-            report = decode_report(msg)
-        except DecodeError:
-            self.counts['agent_stats_malformed'] += 1
-            self._reject('agent_stats', 'malformed')
+        report = self._decoded(decode_report, msg, 'agent_stats', 'agent_stats_malformed', 'agent stats')
+        if report is None:
             return
         if report.name not in self._stats_names:
             self._reject('agent_stats', 'foreign_robot')
