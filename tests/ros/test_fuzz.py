@@ -4,10 +4,19 @@ clock moves, and every message is counted by the nodes that subscribe to its top
 
 This test is the run's clock (the sim_clock's role: ticks once both robots and the monitor answered),
 so the hostile /clock messages come from the same participant as the real ones — what counts is
-that only the next tick moves time. Publishing is paced (a burst, then a few ms) so that the
-subscriptions' queues (depth 1 for the latched plan topics, 10 for clock and states, 100 for gossip)
-are not overrun; a message dropped by QoS before any callback saw it cannot be counted, so the
-counts are compared with what was sent at ≥ MIN_FRACTION (depth ≥ 10) or MIN_FRACTION_LATCHED.
+that only the next tick moves time. A message dropped by QoS before any callback saw it cannot be
+counted, so no queue may be overrun:
+
+* /clock and /robot_0/state (depth 10) go in acknowledged rounds: a burst of ACKED_BURST hostile
+  messages, then the next real tick, answered by both robots' states and the monitor's score. Each
+  queue is FIFO and holds at most the burst and the tick's own message, so the answer means every
+  hostile one before it was taken by its callback, however slowly the nodes run on a loaded
+  machine (an open-loop pace lost half of the /clock burst at load 6: 486 of 1000 counted);
+* the latched plan topics (depth 1: a sample replaced before its callback took it is gone) one
+  message per pause, in batches of PLAN_BATCH, each followed by a tick whose /doc/agent_stats tell
+  how many the robots counted: a batch that lost more than 2 doubles the pause, so the pace follows
+  the receivers (≥ MIN_FRACTION_LATCHED over all; a fixed 6-ms pace counted 66-85 % at load 6);
+* gossip and agent stats (depth 100) are paced open loop at a quarter of the depth per pause.
 """
 import json
 import time
@@ -29,12 +38,18 @@ pytestmark = pytest.mark.ros
 
 N_EACH = 1000
 ROBOTS = 2
-MIN_FRACTION = 0.98          # queues of depth >= 10 (measured: 1000 of 1000 on every one)
+MIN_FRACTION = 0.98          # open-loop queues of depth 100 (measured: 1000 of 1000 on every one)
+ACKED_BURST = 8              # hostile messages per acknowledged round: + the tick's own < depth 10
+PLAN_BATCH = 50              # plan messages between the ticks that measure what was counted
 MIN_FRACTION_LATCHED = 0.9   # /doc/plan, /doc/plan/velocity: a latched reader keeps one sample, so
                              # one published while the node is still decoding the last is replaced
                              # unseen (measured 94.4-99.9 % over three runs)
-TICK = 0.025 * 3600.0                  # s
-HORIZON_TICKS = 10                     # time.horizon 0.25 h = one plan_dt
+TICK_H = 0.005                         # 18 s: the acknowledged rounds take 125 ticks within the 1-h plan
+TICK = TICK_H * 3600.0                 # s
+ROUNDS = -(-N_EACH // ACKED_BURST)
+PLAN_TICKS = 2 * -(-N_EACH // PLAN_BATCH)
+HORIZON_TICKS = 200                    # 1 h, the plan's: after the rounds and plan batches (tick 168)
+                                       # time still crosses a frame
 
 
 def _pace(node, messages, publisher, burst, pause):
@@ -48,14 +63,27 @@ def _pace(node, messages, publisher, burst, pause):
     return len(messages)
 
 
-def _hostile_clocks(now):
-    """Beyond the horizon, backwards, off the grid, too far ahead (never one tick apart), malformed.
+def _pace_on_counts(node, messages, publisher, counted, next_tick, pause=0.006):
+    """Publish ``messages`` one per ``pause`` s in batches of PLAN_BATCH; after each batch
+    ``next_tick()`` and ``counted()`` (the slowest receiver's count): a batch of which more than 2
+    were not counted doubles the pause. Returns how many were sent."""
+    for start in range(0, len(messages), PLAN_BATCH):
+        before = counted()
+        batch = messages[start:start + PLAN_BATCH]
+        _pace(node, batch, publisher, 1, pause)
+        next_tick()
+        if len(batch) - (counted() - before) > 2:
+            pause *= 2
+    return len(messages)
+
+
+def _hostile_clocks(now, count, start=0):
+    """Beyond the horizon, backwards, off the grid, too far ahead (never one tick apart), malformed;
+    ``count`` of them around the current time ``now``, cycling the kinds from message ``start``.
     Not a negative time: it kills the planner (see test_planner_survives_a_negative_clock)."""
     kinds = [Time(sec=2 ** 31 - 1), Time(sec=0), codecs.seconds_to_time(now + 0.5 * TICK),
              codecs.seconds_to_time(now + 5 * TICK), Time(sec=3, nanosec=2_000_000_000)]
-    msgs = [Clock(clock=kinds[i % len(kinds)]) for i in range(N_EACH)]
-    msgs[-1] = Clock(clock=Time(sec=2 ** 31 - 1))
-    return msgs
+    return [Clock(clock=kinds[(start + i) % len(kinds)]) for i in range(count)]
 
 
 def _bad_arrays(rng, valid):
@@ -106,9 +134,9 @@ def _hostile_gossip(rng, xy):
     return msgs, expect_rows
 
 
-def _hostile_states(t):
+def _hostile_states(t, count=N_EACH):
     out = []
-    for i in range(N_EACH):
+    for i in range(count):
         kind = i % 4
         msg = codecs.encode_agent_state(codecs.AgentState(t, 1000.0, 1000.0, 0.0, 0.0, 0.0))
         if kind == 0:
@@ -146,7 +174,7 @@ def test_fuzz_every_subscribed_type(tmp_path, processes, ros_node):
     # Roster 0..2, robots 0 and 1 run: hostile gossip from robot 2's id reaches both (a host hands
     # a robot nothing it sent itself), so each robot must count every hostile gossip message.
     scenario = dict(SCENARIO, agents=dict(SCENARIO['agents'], count=ROBOTS + 1),
-                    time=dict(SCENARIO['time'], horizon=HORIZON_TICKS * 0.025))
+                    time=dict(SCENARIO['time'], tick=TICK_H, horizon=HORIZON_TICKS * TICK_H))
     path = tmp_path / 'fuzz.yaml'
     path.write_text(yaml.safe_dump(scenario))
     states, stats, scores, frames = {}, {}, [], []
@@ -190,7 +218,21 @@ def test_fuzz_every_subscribed_type(tmp_path, processes, ros_node):
 
     for k in range(3):
         tick(k)
-    now = 2 * TICK
+    started = time.monotonic()
+    sent = {'clock': 0, 'state': 0}
+    for k in range(3, 3 + ROUNDS):        # acknowledged rounds (module docstring)
+        now, burst = (k - 1) * TICK, min(ACKED_BURST, N_EACH - sent['clock'])
+        for msg in _hostile_clocks(now, burst, start=sent['clock']):
+            clock.publish(msg)
+        for msg in _hostile_states(now, burst):
+            state_pub.publish(msg)
+        sent['clock'] += burst
+        sent['state'] += burst
+        tick(k)
+    clock.publish(Clock(clock=Time(sec=2 ** 31 - 1)))    # the monitor's log names this one (below)
+    sent['clock'] += 1
+    tick(3 + ROUNDS)
+    now = (2 + ROUNDS) * TICK
     xy = np.mean([[states[i][-1].x, states[i][-1].y] for i in range(ROBOTS)], axis=0)
     cell = topics.gossip_cell_topic(*(int(v) for v in np.floor(xy / (SCENARIO['agents']['comm_radius'] * 1e3))))
     gossip_pub = ros_node.create_publisher(topics.GOSSIP_CELL.msg_type, cell, topics.GOSSIP_CELL.qos)
@@ -199,12 +241,22 @@ def test_fuzz_every_subscribed_type(tmp_path, processes, ros_node):
     valid_plan = codecs.encode_plan(codecs.decode_plan(_latest(ros_node, topics.PLAN)))
     valid_velocity = codecs.encode_plan_velocity(codecs.decode_plan_velocity(_latest(ros_node, topics.PLAN_VELOCITY)))
     gossip, hostile_rows = _hostile_gossip(rng, xy)
-    started = time.monotonic()
-    sent = {
-        'clock': _pace(ros_node, _hostile_clocks(now), clock, 5, 0.02),
-        'plan': _pace(ros_node, _bad_arrays(rng, valid_plan), pubs[topics.PLAN.name], 1, 0.006),
-        'plan_velocity': _pace(ros_node, _bad_arrays(rng, valid_velocity), pubs[topics.PLAN_VELOCITY.name], 1, 0.006),
-        'state': _pace(ros_node, _hostile_states(now), state_pub, 5, 0.02),
+    next_k = [4 + ROUNDS]
+
+    def next_tick():
+        tick(next_k[0])
+        spin_until(ros_node, lambda: all(stats.get(f'robot_{i}', {}).get('ticks') == next_k[0] for i in range(ROBOTS)),
+                   timeout=10)
+        next_k[0] += 1
+
+    def robots_counted(key):
+        return lambda: min(stats.get(f'robot_{i}', {}).get(key, 0) for i in range(ROBOTS))
+
+    sent |= {
+        'plan': _pace_on_counts(ros_node, _bad_arrays(rng, valid_plan), pubs[topics.PLAN.name],
+                                robots_counted('malformed_plan'), next_tick),
+        'plan_velocity': _pace_on_counts(ros_node, _bad_arrays(rng, valid_velocity), pubs[topics.PLAN_VELOCITY.name],
+                                         robots_counted('malformed_plan_velocity'), next_tick),
         'gossip': _pace(ros_node, gossip, gossip_pub, 25, 0.1),
         'agent_stats': _pace(ros_node, _hostile_reports('robot_0'), pubs[topics.AGENT_STATS.name], 25, 0.05),
         'score': _pace(ros_node, [codecs.encode_report(codecs.KeyValueReport('score', {'t': 1e12}))] * N_EACH,
@@ -216,7 +268,7 @@ def test_fuzz_every_subscribed_type(tmp_path, processes, ros_node):
     assert not dead, f'crashed: {dead}'
     # Still stepping when the clock moves: every tick to the horizon answered by both robots and scored.
     frames_before = len(frames)
-    for k in range(3, HORIZON_TICKS + 1):
+    for k in range(next_k[0], HORIZON_TICKS + 1):
         tick(k)
     assert spin_until(ros_node, lambda: (out / 'report.json').exists(), timeout=30)
     assert spin_until(ros_node, lambda: all(stats.get(f'robot_{i}', {}).get('ticks') == HORIZON_TICKS
@@ -243,8 +295,12 @@ def test_fuzz_every_subscribed_type(tmp_path, processes, ros_node):
     print(f'\nfuzz: {sum(sent.values())} messages in {fuzz_s:.1f} s; sent {sent}\ncounted {counted}\n'
           f'monitor {mon}\nrobot_0 {({k: v for k, v in r0.items() if "rejected" in k or "malformed" in k})}')
     for what, n in counted.items():
-        fraction = MIN_FRACTION_LATCHED if what.startswith('plan') else MIN_FRACTION
-        assert fraction * N_EACH <= n <= N_EACH, (what, n)
+        topic = what.split(' ')[0]
+        if topic in ('clock', 'state'):      # acknowledged: every message reached its callback
+            assert n == sent[topic], (what, n, sent[topic])
+            continue
+        fraction = MIN_FRACTION_LATCHED if topic.startswith('plan') else MIN_FRACTION
+        assert fraction * sent[topic] <= n <= sent[topic], (what, n)
     for r in (r0, r1):            # the hostile rows rode in messages from robot 2's id: counted per row
         assert MIN_FRACTION * hostile_rows <= _total(r, 'rejected.gossip_rows.') <= hostile_rows
         assert r['rows_merged'] <= 2 * HORIZON_TICKS, 'nothing hostile was merged'
