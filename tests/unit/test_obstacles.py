@@ -70,3 +70,18 @@ def test_circles_only_and_polygons_only():
     square = PolygonObstacle(np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]]))
     rho, grad = obstacle_distance(points, [square])
     assert np.allclose(rho, [-1.0, 2.0, -0.5]) and np.allclose(grad[1], [1.0, 0.0])
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_within_is_exact_where_rho_is_within_and_infinite_beyond(seed):
+    rng = np.random.default_rng(10 + seed)
+    obstacles = _random_set(rng)
+    points = rng.uniform(-6, 6, (2000, 2))
+    rho, grad = obstacle_distance(points, obstacles)
+    near_rho, near_grad = obstacle_distance(points, obstacles, within=0.8)
+    needed = rho <= 0.8
+    assert needed.any() and (~needed).any()
+    assert np.array_equal(near_rho[needed], rho[needed]) and np.array_equal(near_grad[needed], grad[needed])
+    skipped = np.isinf(near_rho)
+    assert np.all(rho[skipped] > 0.8) and np.all(near_grad[skipped] == 0.0)
+    assert np.array_equal(near_rho[~skipped], rho[~skipped])     # computed exactly wherever not skipped

@@ -62,7 +62,7 @@ def repulsive_field(points, obstacles, eta: float, rho0: float):
     pts = np.atleast_2d(np.asarray(points, dtype=float))
     if obstacles is None or len(obstacles) == 0:
         return np.zeros(pts.shape[0]), np.zeros_like(pts)
-    rho, grad_rho = obstacle_distance(pts, obstacles)
+    rho, grad_rho = obstacle_distance(pts, obstacles, within=rho0)     # U_rep = 0 beyond ρ₀
     value = repulsive_potential(rho, eta, rho0)
     slope = repulsive_potential_slope(rho, eta, rho0)
     return value, slope[:, None] * grad_rho

@@ -287,7 +287,7 @@ def advance(config: AgentConfig, state: SwarmState, t: float, dt: float, world: 
         if config.planned and config.feedforward:
             plan_control = plan.control(state.poses[:, :2], tau)
             if obstacles:
-                rho, away = obstacle_distance(state.poses[:, :2], obstacles)
+                rho, away = obstacle_distance(state.poses[:, :2], obstacles, within=config.influence_distance)
                 plan_control = slide_along_obstacles(plan_control, rho, away, config.influence_distance)
             direction = feedforward_velocity(plan_control, direction, speed, config.feedback_gain)
             if config.model == 'single_integrator':     # the plan's speed, saturated at v_max

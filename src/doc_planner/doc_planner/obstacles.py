@@ -33,6 +33,11 @@ class ObstacleSet(tuple):
         self.edge_polygon = np.repeat(np.arange(len(polygons)), [len(v) for v in polygons])
         self.centers = np.array([o.center for o in self if hasattr(o, 'radius')], float).reshape(-1, 2)
         self.radii = np.array([o.radius for o in self if hasattr(o, 'radius')], float)
+        # each obstacle's bounding box (scenario order): ρ ≥ the distance to it, the cheap test of ``within``
+        corners = [(np.asarray(o.center, float) - o.radius, np.asarray(o.center, float) + o.radius)
+                   if hasattr(o, 'radius') else (np.min(o.points, axis=0), np.max(o.points, axis=0)) for o in self]
+        self.box_low = np.array([lo for lo, _ in corners], float).reshape(-1, 2)
+        self.box_high = np.array([hi for _, hi in corners], float).reshape(-1, 2)
         return self
 
 
@@ -68,7 +73,7 @@ def _circles_signed_distance(points: np.ndarray, centers: np.ndarray, radii: np.
     return r - radii, direction
 
 
-def obstacle_distance(points, obstacles):
+def obstacle_distance(points, obstacles, within: float = np.inf):
     """Signed Euclidean distance ρ(x) to the nearest obstacle (5.4) and ∇ρ.
 
     ``points``: (N, 2); ``obstacles``: a sequence of obstacles or, packed once for repeated calls,
@@ -76,11 +81,25 @@ def obstacle_distance(points, obstacles):
     obstacle, negative inside one (minus the depth), ``+inf`` when there are no obstacles — and grad
     (N, 2), the unit vector pointing away from the nearest obstacle (zero without obstacles). Ties
     go to the obstacle listed first.
+
+    ``within``: the caller needs ρ only where ρ ≤ ``within`` (the repulsion's reach ρ₀): points
+    provably farther (from every obstacle's bounding box) get ρ = +inf and ∇ρ = 0
+    without the exact computation — the agents' control evaluates ρ at every substep, mostly far
+    from every obstacle.
     """
     pts = np.atleast_2d(np.asarray(points, dtype=float))
     obstacles = ObstacleSet(obstacles)
     if not obstacles:
         return np.full(pts.shape[0], np.inf), np.zeros_like(pts)
+    if within < np.inf:
+        outside = np.maximum(obstacles.box_low[None] - pts[:, None, :], pts[:, None, :] - obstacles.box_high[None])
+        gap = np.maximum(outside, 0.0)
+        near = np.flatnonzero(np.einsum('nok,nok->no', gap, gap).min(axis=1) <= within * within)   # box distance²
+        if near.size < pts.shape[0]:
+            rho, grad = np.full(pts.shape[0], np.inf), np.zeros_like(pts)
+            if near.size:
+                rho[near], grad[near] = obstacle_distance(pts[near], obstacles)
+            return rho, grad
     parts = []
     if len(obstacles.radii):
         parts.append(_circles_signed_distance(pts, obstacles.centers, obstacles.radii))
