@@ -213,19 +213,28 @@ def detection_probability_binomial(q, n_sensors: int, k: int):
     """(8.12): P(Bin(N, q) ≥ k) = 1 − Σ_{m<k} C(N, m) q^m (1 − q)^{N−m}, and its derivative
     N·C(N−1, k−1) q^{k−1} (1 − q)^{N−k} w.r.t. q.
 
-    The finite sum is evaluated in the log domain (xlogy/xlog1py, exact at q = 0 and q = 1) for
+    The finite sum is evaluated in the log domain (exact at q = 0 and q = 1) for
     k ≤ 20, where it is several times faster than the incomplete beta; larger k use
     scipy.special.bdtrc.
     """
     q = np.clip(np.asarray(q, float), 0.0, 1.0)
     n = int(n_sensors)
+    # log q and log(1 − q) once for all k + 1 terms; m·log q is taken as 0 at m = 0 (and likewise
+    # (n − m)·log(1 − q)), as xlogy / xlog1py define it, so q = 0 and q = 1 stay exact
+    with np.errstate(divide='ignore'):
+        log_q, log_1mq = np.log(q), np.log1p(-q)
+
+    def log_power(m, log_base):
+        return m * log_base if m else 0.0
+
     log_choose = gammaln(n) - gammaln(k) - gammaln(n - k + 1)
-    slope = n * np.exp(log_choose + xlogy(k - 1, q) + xlog1py(n - k, -q))
+    slope = n * np.exp(log_choose + log_power(k - 1, log_q) + log_power(n - k, log_1mq))
     if k > 20:
         return bdtrc(k - 1, n, q), slope
     miss = np.zeros_like(q)
     for m in range(k):                    # k terms (k ~ 2..3), not a loop over sensors
-        miss += np.exp(gammaln(n + 1) - gammaln(m + 1) - gammaln(n - m + 1) + xlogy(m, q) + xlog1py(n - m, -q))
+        miss += np.exp(gammaln(n + 1) - gammaln(m + 1) - gammaln(n - m + 1)
+                       + log_power(m, log_q) + log_power(n - m, log_1mq))
     return np.clip(1.0 - miss, 0.0, 1.0), slope
 
 
