@@ -1,27 +1,29 @@
-"""The seed's claims on its own scenarios, at reduced N, through `doc-swarm compare` (the real launcher,
-every robot its own node, scored by the monitor).
-
-Each test takes a shipped paper scenario with only the swarm size and the planner's iteration cap
-lowered (CI's budget), runs the policies of one table, and asserts the seed's ordering:
+"""The seed's claims on its own scenarios, at reduced N (only the swarm size and the planner's iteration
+cap lowered: CI's budget), each asserting the seed's ordering:
 navigation (Figs 7.1-7.16) — doc's KL(℘̂‖g) final/initial ≤ 0.3 and no obstacle violations;
 Table 7.1 — indirect J ≤ direct J and doc J < sgd J; Table 8.1 — doc detects more tracks than every
 static deployment; Table 8.2 — doc and sgd beat every static J by > 0.8 and detect ≥ 150 tracks, doc
 realises ≥ 80 % of its plan's J (doc < sgd is not separable at N = 20: see that test).
-The full-scale tables (N = 500 / 100 / 250) are in the README, measured by the same command.
+The full-scale tables (N = 500 / 100 / 250) are in the README, measured by `doc-swarm compare`.
 
-Processes: every scenario hosts 5 robot nodes per process (`--agents-per-process 5`, 4 processes
-gossiping over DDS); one process per robot is tested by the launcher's killed-agent test (8 robots,
-2 h). Measured on the loaded 2-core machine, one process per robot: 288 s for a 15-h (300-tick) run
-at N = 20 and 669 s for the ch7_obstacles test (440 ticks) — each robot integrates its 60 control
-substeps per tick alone — where hosting steps a process's robots in one vectorised call (5-11×
-faster per tick in bench/bench_agent_processes.py); the whole suite took 43 min on 2026-12-16 with
-ch7_obstacles at one process per robot, about 17 min of it that one test (198 s at 5 per process, idle).
+Where each case runs:
+* every table's ``doc`` rows go through `doc-swarm compare` — the real launcher, every robot its own
+  node (5 per `agent_host` process, 4 processes gossiping over DDS), scored by the monitor;
+* the baselines beside them (sgd, uniform, grid, random: no gossip, no plan) and the three
+  navigation scenarios run in-process with the nodes' code (:mod:`doc_swarm.inprocess`: same
+  control, gossip protocol and scores, no graph), which the seed's claims are about. Measured on
+  2026-12-17, a fresh clone: these 15 cases through the launcher took 27 min of a 41-min suite
+  (navigation 260 + 188 + 180 s; a static deployment ~25 s with start-up for 300 ticks of robots
+  standing still).
+One process per robot is tested by the launcher's killed-agent test (8 robots, 2 h).
 """
 import json
 
 import pytest
 
+from doc_msgs_py.scenario import load_scenario
 from doc_swarm import graph
+from doc_swarm.inprocess import run_scenario
 from tests.conftest import DOMAIN_ID, processes_referring_to, write_scenario
 
 pytestmark = [pytest.mark.ros, pytest.mark.scenario, pytest.mark.timeout(3000)]
@@ -30,10 +32,29 @@ AGENTS = 20          # the issue's 20-50
 PLAN_ITERATIONS = 40  # the shipped files cap at 200; the orderings already hold at this cap
 
 
-def compare(tmp_path, processes, name, policies, methods='indirect', per_process=5, **changes) -> dict:
+def reduced(tmp_path, name):
+    """A copy of a shipped paper scenario with N = AGENTS and the planner capped at PLAN_ITERATIONS."""
+    return write_scenario(tmp_path, name, **{'agents.count': AGENTS, 'planner.max_iter': PLAN_ITERATIONS})
+
+
+def in_process(path, policies, method=None) -> dict:
+    """Each policy run in-process on ``path`` (the nodes' code); label → row with compare's keys."""
+    rows = {}
+    for policy in policies.split(','):
+        result = run_scenario(load_scenario(path), policy, method=method)
+        r = result.report
+        label = f'{policy}-{method}' if method else policy
+        rows[label] = {'label': label, 'J': r['cost_J'], 'kl_goal_final': r['kl_goal_final'],
+                       'kl_goal_initial': r['kl_goal_initial'], 'obstacle_violations': r['obstacle_violations'],
+                       'agents_lost': 0, 'detections': r['track_detections'],
+                       'plan_J': result.plan_summary.get('J')}
+        print(label, {k: v for k, v in rows[label].items() if k != 'label'})
+    return rows
+
+
+def compare(tmp_path, processes, name, policies, methods='indirect', per_process=5) -> dict:
     """Run `doc-swarm compare` on a reduced copy of a paper scenario; returns label → row."""
-    path = write_scenario(tmp_path, name, **{'agents.count': AGENTS, 'planner.max_iter': PLAN_ITERATIONS,
-                                             **changes})
+    path = reduced(tmp_path, name)
     out = tmp_path / 'cmp'
     # Its own process group, stopped at teardown even if the test times out (fixture `processes`).
     proc = processes('compare', graph.cli_command(
@@ -55,8 +76,8 @@ def assert_navigates(row):
 
 
 @pytest.mark.parametrize('name', ['ch7_obstacles', 'ch7_formation', 'ch7_no_currents'])
-def test_navigation_reaches_the_goal_without_entering_obstacles(tmp_path, processes, name):
-    rows = compare(tmp_path, processes, name, 'doc', methods='direct' if name != 'ch7_no_currents' else 'indirect')
+def test_navigation_reaches_the_goal_without_entering_obstacles(tmp_path, name):
+    rows = in_process(reduced(tmp_path, name), 'doc', method='direct' if name != 'ch7_no_currents' else 'indirect')
     assert_navigates(next(iter(rows.values())))
 
 
@@ -66,7 +87,8 @@ def test_table_7_1_indirect_beats_direct_and_doc_beats_sgd(tmp_path, processes):
     J indirect 6872, direct 9253, sgd 10169; KL(℘̂(T)‖g) 0.17, 1.85, 25.2 bits. Without the plan's
     velocity fed forward (control.feedforward: false) the doc robots lag the plan, which moves at
     their top speed, by ~4 h and J indirect was 10.5k > sgd's."""
-    rows = compare(tmp_path, processes, 'ch7_currents', 'doc,sgd', methods='indirect,direct')
+    rows = compare(tmp_path, processes, 'ch7_currents', 'doc', methods='indirect,direct')
+    rows |= in_process(reduced(tmp_path, 'ch7_currents'), 'sgd')
     for label in ('doc-indirect', 'doc-direct'):
         assert_navigates(rows[label])
         assert rows[label]['kl_goal_final'] < 0.75 * rows['sgd']['kl_goal_final'], rows
@@ -76,7 +98,8 @@ def test_table_7_1_indirect_beats_direct_and_doc_beats_sgd(tmp_path, processes):
 
 
 def test_table_8_1_doc_detects_more_tracks_than_static_deployments(tmp_path, processes):
-    rows = compare(tmp_path, processes, 'ch8_coverage', 'doc,uniform,grid,random', methods='direct')
+    rows = compare(tmp_path, processes, 'ch8_coverage', 'doc', methods='direct')
+    rows |= in_process(reduced(tmp_path, 'ch8_coverage'), 'uniform,grid,random')
     doc = rows['doc-direct']
     for static in ('uniform', 'grid', 'random'):
         assert doc['detections'] > rows[static]['detections'], rows
@@ -97,7 +120,8 @@ def test_table_8_2_moving_sensors_beat_every_static_deployment(tmp_path, process
     doc < sgd is NOT asserted here: at this N the two differ by ±1 % and change order between seeds
     (sgd lower on seed 3); at N = 250 doc's J is the lower by 23 % (README). With 20 sensors and
     k = 3 the statics see almost no track, so detections are held to a floor, not to the statics."""
-    rows = compare(tmp_path, processes, 'ch8_coverage_obstacles', 'doc,sgd,uniform,grid,random')
+    rows = compare(tmp_path, processes, 'ch8_coverage_obstacles', 'doc')
+    rows |= in_process(reduced(tmp_path, 'ch8_coverage_obstacles'), 'sgd,uniform,grid,random')
     best_static_J = min(rows[s]['J'] for s in ('uniform', 'grid', 'random'))
     for label in ('doc-indirect', 'sgd'):
         assert rows[label]['J'] < best_static_J - 0.8, rows
