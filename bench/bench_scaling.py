@@ -7,9 +7,11 @@ resident memory of the launcher and every process below it twice a second. From 
 wall s per tick and per robot-tick (the monitor's wall time from the first tick to the last),
 sim/wall, gossip deliveries (messages handed to robots) and wire bytes received per tick (at the
 readers: one per host and cell topic), messages lost (sequence gaps), KL(℘̂‖g) final. Prints a
-Markdown table, writes DIR/scaling.json and DIR/scaling.png.
+Markdown table, writes DIR/scaling.json and DIR/scaling.png. ``--scenario NAME`` runs a shipped
+scenario with N robots instead (its full horizon unless ``--horizon``).
 
     nice -n 10 tools/with-env python bench/bench_scaling.py --agents 10 50 100 250 500 1000 --out runs/scaling
+    tools/with-env python bench/bench_scaling.py --scenario ch7_currents --agents 500 --out runs/ch7_500
 """
 from __future__ import annotations
 
@@ -58,9 +60,22 @@ def tree_rss_mb(root: int) -> tuple:
     return total, count
 
 
-def run_one(n: int, out: Path, horizon_h: float, timeout: float) -> dict:
-    scenario = scaled_scenario(n, horizon_h=horizon_h)
-    path = out / f'scaled_{n}.yaml'
+def scenario_for(n: int, horizon_h: float | None, name: str | None) -> dict:
+    """``scaled_scenario(n)``, or the shipped scenario ``name`` with N robots (its own horizon unless
+    ``horizon_h`` is given)."""
+    if name is None:
+        return scaled_scenario(n, horizon_h=1.5 if horizon_h is None else horizon_h)
+    from doc_msgs_py.scenario_files import resolve_scenario_path
+    scenario = yaml.safe_load(resolve_scenario_path(name).read_text())
+    scenario['agents']['count'] = n
+    if horizon_h is not None:
+        scenario['time']['horizon'] = horizon_h
+    return scenario
+
+
+def run_one(n: int, out: Path, horizon_h: float | None, timeout: float, name: str | None = None) -> dict:
+    scenario = scenario_for(n, horizon_h, name)
+    path = out / f'{name or "scaled"}_{n}.yaml'
     path.write_text(yaml.safe_dump(scenario, sort_keys=False))
     run_dir = out / str(n)
     cmd = ['doc-swarm', 'run', str(path), '--out', str(run_dir), '--run-timeout', str(timeout),
@@ -143,7 +158,10 @@ def plot(rows: list, path: Path) -> None:
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--agents', type=int, nargs='+', default=[10, 50, 100, 250, 500, 1000])
-    ap.add_argument('--horizon', type=float, default=1.5, help='sim hours (3-min ticks)')
+    ap.add_argument('--horizon', type=float, default=None,
+                    help='sim hours (default: 1.5 for the scaled scenario, a named one\'s own)')
+    ap.add_argument('--scenario', default=None,
+                    help='a shipped scenario (e.g. ch7_currents) with N robots instead of the scaled one')
     ap.add_argument('--timeout', type=float, default=1800.0, help='wall s per run')
     ap.add_argument('--out', default='runs/scaling')
     a = ap.parse_args(argv)
@@ -152,7 +170,7 @@ def main(argv=None):
     results_path = out / 'scaling.json'
     rows = json.loads(results_path.read_text()) if results_path.exists() else []
     for n in a.agents:
-        row = run_one(n, out, a.horizon, a.timeout)
+        row = run_one(n, out, a.horizon, a.timeout, a.scenario)
         rows = [r for r in rows if r['n'] != n] + [row]
         rows.sort(key=lambda r: r['n'])
         results_path.write_text(json.dumps(rows, indent=2) + '\n')
