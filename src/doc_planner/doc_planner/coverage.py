@@ -50,7 +50,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy import fft as sfft
-from scipy.special import bdtrc, gammaln, pdtrc, xlog1py, xlogy
+from scipy.special import bdtrc, gammaln, pdtrc, xlogy
 
 from .gmm import as_gmm, gmm_density
 
